@@ -1,0 +1,1 @@
+"""Command-line drivers: sph run, schemes, plot, bench."""

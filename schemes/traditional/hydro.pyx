@@ -1,0 +1,160 @@
+"""Traditional SPH (SWIFT `Minimal`): density-energy, fixed viscosity with a Balsara switch.
+
+Equations: spec/schemes.md section 1 (Price 2012 eqs. 27, 43-45, 101, 103, 104; beta_V = 3, no
+conduction). Each hook below is one step of that section.
+"""
+from libc.math cimport INFINITY, fmax, fmin, sqrt
+from sphcore.core_fields cimport CoreFields, CoreParams, field_ptr
+from sphcore.kernels cimport Kernel, kernel_dwdu, pow_dim
+from sphcore.sph_common cimport (accumulate_div_curl, balsara, drift_factor, finish_div_curl,
+                                 grad_h_density_energy, sound_speed)
+
+ctypedef struct SchemeFields:
+    double* u_full       # specific internal energy at the last kick [L^2/t^2]
+    double* du_dt        # [L^2/t^3]
+    double* div_v        # velocity divergence [1/t]
+    double* curl_v       # (n, 3) velocity curl [1/t]
+    double* F            # grad-h term F_i (kernels.md section 6) [M]
+    double* B            # alpha * Balsara factor
+
+ctypedef struct SchemeParams:
+    double alpha         # fixed viscosity alpha
+    double beta_V        # signal-velocity coefficient (3)
+
+include "sphcore/templates/context.pxi"
+
+
+cdef int scheme_fill_fields(SchemeFields* s, object p) except -1:
+    s.u_full = field_ptr(p, "u_full", 1)
+    s.du_dt = field_ptr(p, "du_dt", 1)
+    s.div_v = field_ptr(p, "div_v", 1)
+    s.curl_v = field_ptr(p, "curl_v", 3)
+    s.F = field_ptr(p, "F", 1)
+    s.B = field_ptr(p, "B", 1)
+    return 0
+
+
+cdef int scheme_fill_params(SchemeParams* sp, dict params) except -1:
+    sp.alpha = params["viscosity_alpha"]
+    sp.beta_V = 3.0
+    return 0
+
+
+cdef inline void set_pressure(Ctx* x, int i) noexcept nogil:
+    """P = (gamma-1) rho u, c = sqrt(gamma P / rho)."""
+    x.c.P[i] = (x.c.gamma - 1.0) * x.c.rho[i] * x.c.u[i]
+    x.c.c[i] = sound_speed(x.c.gamma, x.c.P[i], x.c.rho[i])
+
+
+# density loop ------------------------------------------------------------------------------------
+
+cdef inline void scheme_density_init(Ctx* x, int i) noexcept nogil:
+    x.s.div_v[i] = 0.0
+    x.s.curl_v[3 * i] = 0.0
+    x.s.curl_v[3 * i + 1] = 0.0
+    x.s.curl_v[3 * i + 2] = 0.0
+
+
+cdef inline void scheme_density_pair(Ctx* x, int i, int j, double r, const double* dx,
+                                     double wi, double wi_du) noexcept nogil:
+    accumulate_div_curl(&x.c, i, j, r, dx, wi_du, &x.s.div_v[i], &x.s.curl_v[3 * i])
+
+
+cdef inline void scheme_end_density(Ctx* x, int i) noexcept nogil:
+    finish_div_curl(&x.c, i, &x.s.div_v[i], &x.s.curl_v[3 * i])
+
+
+cdef inline void scheme_no_neighbours(Ctx* x, int i) noexcept nogil:
+    cdef double hd_inv = 1.0 / pow_dim(x.c.h[i], x.c.dim)
+    x.c.rho[i] = x.c.m[i] * x.k.w_root * hd_inv
+    x.c.wcount[i] = x.k.w_root * hd_inv
+    x.c.rho_dh[i] = 0.0
+    x.c.wcount_dh[i] = 0.0
+    scheme_density_init(x, i)
+
+
+cdef inline void scheme_prepare_after_density(Ctx* x, int i) noexcept nogil:
+    """prepare_force and reset_acceleration (no gradient loop in this scheme)."""
+    cdef double* cv = &x.s.curl_v[3 * i]
+    set_pressure(x, i)
+    x.s.F[i] = grad_h_density_energy(&x.c, i, x.cp.h_max)
+    x.s.B[i] = x.sp.alpha * balsara(x.s.div_v[i], sqrt(cv[0] * cv[0] + cv[1] * cv[1] + cv[2] * cv[2]),
+                                    x.c.c[i], x.c.h[i])
+    x.c.a[3 * i] = 0.0
+    x.c.a[3 * i + 1] = 0.0
+    x.c.a[3 * i + 2] = 0.0
+    x.s.du_dt[i] = 0.0
+    x.c.dh_dt[i] = 0.0
+    x.c.vsig[i] = 2.0 * x.c.c[i]
+
+
+# force loop --------------------------------------------------------------------------------------
+
+cdef inline void scheme_force_pair(Ctx* x, int i, int j, double r, const double* dx) noexcept nogil:
+    cdef CoreFields* c = &x.c
+    cdef int d = c.dim
+    cdef double hi_inv = 1.0 / c.h[i], hj_inv = 1.0 / c.h[j]
+    cdef double wi_dr = kernel_dwdu(&x.k, r * hi_inv) * pow_dim(hi_inv, d) * hi_inv
+    cdef double wj_dr = kernel_dwdu(&x.k, r * hj_inv) * pow_dim(hj_inv, d) * hj_inv
+    cdef double r_inv = 1.0 / r if r > 0.0 else 0.0
+    cdef double f_ij = 1.0 - x.s.F[i] / c.m[j]
+    cdef double f_ji = 1.0 - x.s.F[j] / c.m[i]
+    cdef double dvdr = ((c.v[3 * i] - c.v[3 * j]) * dx[0] + (c.v[3 * i + 1] - c.v[3 * j + 1]) * dx[1]
+                        + (c.v[3 * i + 2] - c.v[3 * j + 2]) * dx[2])
+    cdef double mu = fmin(dvdr, 0.0) * r_inv
+    cdef double vsig = c.c[i] + c.c[j] - x.sp.beta_V * mu
+    cdef double Pi = -0.25 * (x.s.B[i] + x.s.B[j]) * vsig * mu / (0.5 * (c.rho[i] + c.rho[j]))
+    cdef double G = 0.5 * Pi * (f_ij * wi_dr + f_ji * wj_dr) * r_inv
+    cdef double Pi_term = c.P[i] * f_ij / (c.rho[i] * c.rho[i]) * wi_dr * r_inv
+    cdef double acc = Pi_term + c.P[j] * f_ji / (c.rho[j] * c.rho[j]) * wj_dr * r_inv + G
+    cdef double mj = c.m[j]
+    c.a[3 * i] -= mj * acc * dx[0]
+    c.a[3 * i + 1] -= mj * acc * dx[1]
+    c.a[3 * i + 2] -= mj * acc * dx[2]
+    x.s.du_dt[i] += mj * (Pi_term + 0.5 * G) * dvdr
+    c.dh_dt[i] -= mj * dvdr * r_inv * wi_dr * f_ij / c.rho[j]
+    if vsig > c.vsig[i]:
+        c.vsig[i] = vsig
+
+
+cdef inline void scheme_end_force(Ctx* x, int i) noexcept nogil:
+    x.c.dh_dt[i] *= x.c.h[i] / x.c.dim
+
+
+# time integration --------------------------------------------------------------------------------
+
+cdef inline void scheme_predict_extra(Ctx* x, int i, double dt) noexcept nogil:
+    cdef double w = x.c.dh_dt[i] * dt / x.c.h[i]
+    x.c.u[i] += x.s.du_dt[i] * dt
+    x.c.h[i] *= drift_factor(w)
+    x.c.rho[i] *= drift_factor(-x.c.dim * w)
+    x.c.u[i] = fmax(x.c.u[i], x.cp.u_min)
+    set_pressure(x, i)
+    x.c.vsig[i] = fmax(x.c.vsig[i], 2.0 * x.c.c[i])
+
+
+cdef inline void scheme_kick_extra(Ctx* x, int i, double dt) noexcept nogil:
+    """u_full += du/dt dt, losing at most half per kick, floored at u_min (then du/dt = 0)."""
+    x.s.u_full[i] = fmax(x.s.u_full[i] + x.s.du_dt[i] * dt, 0.5 * x.s.u_full[i])
+    if x.s.u_full[i] < x.cp.u_min:
+        x.s.u_full[i] = x.cp.u_min
+        x.s.du_dt[i] = 0.0
+
+
+cdef inline void scheme_reset_predicted(Ctx* x, int i) noexcept nogil:
+    x.c.u[i] = x.s.u_full[i]
+    set_pressure(x, i)
+    x.c.vsig[i] = fmax(x.c.vsig[i], 2.0 * x.c.c[i])
+
+
+cdef inline double scheme_timestep(Ctx* x, int i) noexcept nogil:
+    return INFINITY
+
+
+cdef inline void scheme_convert_quantities(Ctx* x, int i) noexcept nogil:
+    x.c.u[i] = fmax(x.c.u[i], x.cp.u_min)
+    x.s.u_full[i] = x.c.u[i]
+    set_pressure(x, i)
+
+
+include "sphcore/templates/loops.pxi"

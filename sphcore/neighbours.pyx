@@ -1,0 +1,285 @@
+"""Tree construction, refitting and neighbour queries (compiled; see neighbours.pxd)."""
+from libc.stdlib cimport free, malloc, realloc
+from libc.math cimport fmax, fmin, sqrt
+from cython.parallel cimport parallel, prange
+
+import numpy as np
+
+cdef int MORTON_BITS = 21
+
+
+cdef int buffer_init(IntBuffer* b, int capacity) noexcept nogil:
+    b.data = <int*> malloc(capacity * sizeof(int))
+    b.size = 0
+    b.capacity = capacity
+    return 0 if b.data != NULL else -1
+
+
+cdef void buffer_free(IntBuffer* b) noexcept nogil:
+    free(b.data)
+    b.data = NULL
+    b.size = 0
+    b.capacity = 0
+
+
+cdef inline int buffer_push_range(IntBuffer* b, int start, int count) noexcept nogil:
+    cdef int* grown
+    cdef int k
+    if b.size + count > b.capacity:
+        grown = <int*> realloc(b.data, 2 * (b.size + count) * sizeof(int))
+        if grown == NULL:
+            return -1
+        b.data = grown
+        b.capacity = 2 * (b.size + count)
+    for k in range(count):
+        b.data[b.size + k] = start + k
+    b.size += count
+    return 0
+
+
+cdef inline double box_distance2(const TreeData* t, const double* alo, const double* ahi,
+                                 const TreeNode* node) noexcept nogil:
+    """Squared distance between two axis-aligned boxes (minimum image on periodic axes)."""
+    cdef double d2 = 0.0, gap, g, L
+    cdef int k
+    for k in range(3):
+        gap = fmax(0.0, fmax(node.lo[k] - ahi[k], alo[k] - node.hi[k]))
+        if t.periodic[k] and gap > 0.0:
+            L = t.box[k]
+            g = fmax(0.0, fmax(node.lo[k] + L - ahi[k], alo[k] - node.hi[k] - L))
+            gap = fmin(gap, g)
+            g = fmax(0.0, fmax(node.lo[k] - L - ahi[k], alo[k] - node.hi[k] + L))
+            gap = fmin(gap, g)
+        d2 += gap * gap
+    return d2
+
+
+cdef int collect_candidates(const TreeData* t, const double* lo, const double* hi, double reach,
+                            bint symmetric, IntBuffer* out) noexcept nogil:
+    """Append to `out` every particle in a leaf whose box lies within `reach` of the box [lo, hi]
+    (within max(reach, node H_max) when `symmetric`). Returns -1 on allocation failure."""
+    cdef int stack[128]
+    cdef int top = 0, ni
+    cdef double r
+    cdef const TreeNode* node
+    out.size = 0
+    stack[0] = 0
+    top = 1
+    while top > 0:
+        top -= 1
+        ni = stack[top]
+        node = &t.nodes[ni]
+        r = fmax(reach, node.hmax) if symmetric else reach
+        if box_distance2(t, lo, hi, node) >= r * r:
+            continue
+        if node.left < 0:
+            if buffer_push_range(out, node.start, node.count) != 0:
+                return -1
+        else:
+            stack[top] = node.right
+            stack[top + 1] = node.left
+            top += 2
+    return 0
+
+
+def morton_order(double[:, ::1] x, box_size, periodic, int dim):
+    """Permutation sorting positions along a Morton (Z-order) curve, and the sorted keys."""
+    lo = np.zeros(3)
+    span = np.ones(3)
+    xa = np.asarray(x)
+    for k in range(dim):
+        if periodic[k]:
+            lo[k], span[k] = 0.0, box_size[k]
+        else:
+            lo[k] = xa[:, k].min()
+            span[k] = max(xa[:, k].max() - lo[k], 1e-300)
+    cells = 1 << MORTON_BITS
+    keys = np.zeros(len(xa), dtype=np.uint64)
+    for k in range(dim):
+        c = np.clip(((xa[:, k] - lo[k]) / span[k] * cells).astype(np.int64), 0, cells - 1).astype(np.uint64)
+        part = np.zeros_like(keys)
+        for b in range(MORTON_BITS):
+            part |= ((c >> np.uint64(b)) & np.uint64(1)) << np.uint64(dim * b + k)
+        keys |= part
+    perm = np.argsort(keys, kind="stable")
+    return perm, keys[perm]
+
+
+cdef int _highest_bit(unsigned long long v) noexcept nogil:
+    cdef int b = -1
+    while v:
+        v >>= 1
+        b += 1
+    return b
+
+
+cdef class Tree:
+    """Binary tree over particles already in Morton order (see `morton_order`).
+
+    Nodes split a contiguous range at the highest Morton bit in which its first and last keys differ
+    (octree-like cells), or at the middle for identical keys; leaves hold at most `leaf_size` particles.
+    Build once after sorting; `refit` after positions or H change (boxes and H_max bottom-up).
+    """
+
+    def __init__(self, double[:, ::1] x, double[::1] H, keys, box_size, periodic, int leaf_size=12):
+        cdef unsigned long long[::1] kv = np.ascontiguousarray(keys, dtype=np.uint64)
+        cdef int n = x.shape[0]
+        self.leaf_size = leaf_size
+        max_nodes = max(1, 2 * n)
+        self._nodes_buf = np.zeros(max_nodes * sizeof(TreeNode), dtype=np.uint8)
+        self._leaf_of_buf = np.zeros(n, dtype=np.int32)
+        cdef unsigned char[::1] nb = self._nodes_buf
+        cdef int[::1] lof = self._leaf_of_buf
+        self.data.nodes = <TreeNode*> &nb[0]
+        self.data.leaf_of = &lof[0] if n > 0 else NULL
+        self.data.n = n
+        for k in range(3):
+            self.data.box[k] = box_size[k]
+            self.data.half_box[k] = 0.5 * box_size[k]
+            self.data.periodic[k] = 1 if periodic[k] else 0
+        # iterative pre-order build: children always follow their parent
+        cdef int n_nodes = 0, s, e, ni, mid, bit, lo_i, hi_i, m
+        cdef unsigned long long mask
+        cdef TreeNode* node
+        stack = [(0, n, -1, 0)]
+        leaves = []
+        while stack:
+            s, e, parent, side = stack.pop()
+            ni = n_nodes
+            n_nodes += 1
+            node = &self.data.nodes[ni]
+            node.start = s
+            node.count = e - s
+            node.left = -1
+            node.right = -1
+            if parent >= 0:
+                if side == 0:
+                    self.data.nodes[parent].left = ni
+                else:
+                    self.data.nodes[parent].right = ni
+            if e - s <= leaf_size:
+                leaves.append(ni)
+                continue
+            if kv[s] == kv[e - 1]:
+                mid = (s + e) // 2
+            else:
+                bit = _highest_bit(kv[s] ^ kv[e - 1])
+                mask = (<unsigned long long> 1) << bit
+                lo_i, hi_i = s, e - 1          # first index with the bit set, by bisection
+                while lo_i < hi_i:
+                    m = (lo_i + hi_i) // 2
+                    if kv[m] & mask:
+                        hi_i = m
+                    else:
+                        lo_i = m + 1
+                mid = lo_i
+            stack.append((mid, e, ni, 1))
+            stack.append((s, mid, ni, 0))
+        self.data.n_nodes = n_nodes
+        # pre-order numbering puts leaves in curve order when sorted by start
+        leaves.sort(key=lambda l: self.data.nodes[l].start)
+        self._leaves_buf = np.asarray(leaves, dtype=np.int32)
+        cdef int[::1] lv = self._leaves_buf
+        self.data.leaves = &lv[0]
+        self.data.n_leaves = len(leaves)
+        for li in range(self.data.n_leaves):
+            node = &self.data.nodes[lv[li]]
+            for m in range(node.start, node.start + node.count):
+                lof[m] = li
+        self.refit(x, H)
+
+    cpdef refit(self, double[:, ::1] x, double[::1] H):
+        """Recompute every node's bounding box and H_max from the current positions and H."""
+        cdef int ni, i, k, li
+        cdef TreeNode* node
+        cdef TreeNode* a
+        cdef TreeNode* b
+        if x.shape[0] != self.data.n:
+            raise ValueError("refit with a different number of particles: rebuild the tree")
+        with nogil:
+            for li in prange(self.data.n_leaves, schedule="static"):
+                node = &self.data.nodes[self.data.leaves[li]]
+                for k in range(3):
+                    node.lo[k] = x[node.start, k]
+                    node.hi[k] = x[node.start, k]
+                node.hmax = H[node.start]
+                for i in range(node.start + 1, node.start + node.count):
+                    for k in range(3):
+                        node.lo[k] = fmin(node.lo[k], x[i, k])
+                        node.hi[k] = fmax(node.hi[k], x[i, k])
+                    node.hmax = fmax(node.hmax, H[i])
+            for ni in range(self.data.n_nodes - 1, -1, -1):
+                node = &self.data.nodes[ni]
+                if node.left >= 0:
+                    a = &self.data.nodes[node.left]
+                    b = &self.data.nodes[node.right]
+                    for k in range(3):
+                        node.lo[k] = fmin(a.lo[k], b.lo[k])
+                        node.hi[k] = fmax(a.hi[k], b.hi[k])
+                    node.hmax = fmax(a.hmax, b.hmax)
+
+    @property
+    def n_leaves(self):
+        return self.data.n_leaves
+
+    @property
+    def n_nodes(self):
+        return self.data.n_nodes
+
+    def neighbour_lists(self, double[:, ::1] x, double[::1] H, bint symmetric=False):
+        """All pairs within reach, as CSR arrays (offsets (n+1,), indices): j != i with
+        r_ij < H_i (gather) or r_ij < max(H_i, H_j) (symmetric). For tests and benchmarks; the
+        hydro loops query the tree directly inside their compiled loops."""
+        cdef int n = self.data.n
+        cdef const TreeData* t = &self.data
+        counts = np.zeros(n + 1, dtype=np.int64)
+        cdef long long[::1] cnt = counts
+        cdef int li
+        self.refit(x, H)
+        with nogil:
+            for li in prange(self.data.n_leaves, schedule="dynamic"):
+                _leaf_pairs(t, li, x, H, symmetric, &cnt[0], NULL, NULL)
+        offsets = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(counts[:n], out=offsets[1:])
+        indices = np.empty(offsets[n], dtype=np.int32)
+        cdef long long[::1] off = offsets
+        cdef int[::1] idx = indices
+        if offsets[n] > 0:
+            with nogil:
+                for li in prange(self.data.n_leaves, schedule="dynamic"):
+                    _leaf_pairs(t, li, x, H, symmetric, NULL, &off[0], &idx[0])
+        return offsets, indices
+
+
+
+cdef void _leaf_pairs(const TreeData* t, int li, double[:, ::1] x, double[::1] H, bint symmetric,
+                      long long* counts, const long long* offsets, int* indices) noexcept nogil:
+    """Count (counts != NULL) or list the pairs of one leaf's particles."""
+    cdef const TreeNode* leaf = &t.nodes[t.leaves[li]]
+    cdef IntBuffer buf
+    cdef int i, j, c, k
+    cdef long long pos
+    cdef double dx, r2, reach = 0.0, Hij
+    for i in range(leaf.start, leaf.start + leaf.count):
+        reach = fmax(reach, H[i])
+    if buffer_init(&buf, 256) != 0:
+        return
+    collect_candidates(t, leaf.lo, leaf.hi, reach, symmetric, &buf)
+    for i in range(leaf.start, leaf.start + leaf.count):
+        pos = offsets[i] if offsets != NULL else 0
+        for c in range(buf.size):
+            j = buf.data[c]
+            if j == i:
+                continue
+            r2 = 0.0
+            for k in range(3):
+                dx = nearest_image(x[i, k] - x[j, k], t.box[k], t.half_box[k], t.periodic[k])
+                r2 = r2 + dx * dx
+            Hij = fmax(H[i], H[j]) if symmetric else H[i]
+            if r2 < Hij * Hij:
+                if counts != NULL:
+                    counts[i] += 1
+                else:
+                    indices[pos] = j
+                    pos += 1
+    buffer_free(&buf)

@@ -1,0 +1,86 @@
+"""Regular lattices of equal-mass particles in 1, 2 or 3 dimensions, cut to a box region.
+
+A region is ``[lo[k], hi[k])`` along each used axis k (its length gives the dimension); positions are
+returned as float64 arrays of shape (N, 3) with zeros along unused axes, the convention of
+:class:`sphcore.initial_conditions.InitialConditions`. Conventions (spec/problems/README.md):
+
+* cubic lattice of ``n[k]`` cells along axis k: one point per cell centre,
+  ``x_i = lo + (i + 1/2) (hi - lo)/n``, i = 0..n-1;
+* BCC lattice of ``n[k]`` cells: the cubic lattice plus a second one shifted by half a cell along
+  every axis, i.e. the cell centres and the cell corners ``lo + i (hi - lo)/n`` (2 prod(n) points);
+* "points per side" p (the problem files' resolution): p cells for a cubic lattice, p/2 cells of
+  each sub-lattice for a BCC one, so a unit cube holds p^3 or 2 (p/2)^3 points.
+
+Every point lies inside the region, and a region's lattice tiles periodically: copies of the
+region placed side by side continue the lattice without gaps or doubled points.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+LAYOUTS = ("cubic", "bcc")
+
+
+def _axes(n, lo, hi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n = np.atleast_1d(np.asarray(n))
+    lo = np.atleast_1d(np.asarray(lo, dtype=float))
+    hi = np.atleast_1d(np.asarray(hi, dtype=float))
+    if not (len(n) == len(lo) == len(hi)) or not 1 <= len(n) <= 3:
+        raise ValueError(f"lattice: n, lo and hi need one entry per used axis (1 to 3), got "
+                         f"{n.tolist()}, {lo.tolist()}, {hi.tolist()}")
+    if not np.issubdtype(n.dtype, np.integer) or np.any(n < 1):
+        raise ValueError(f"lattice: cells per axis must be positive integers, got {n.tolist()}")
+    if np.any(hi <= lo):
+        raise ValueError(f"lattice: region needs hi > lo on every axis, got lo={lo.tolist()}, "
+                         f"hi={hi.tolist()}")
+    return n, lo, hi
+
+
+def _grid(coords: list[np.ndarray]) -> np.ndarray:
+    """All combinations of the per-axis coordinates, as (N, 3) with zero-padded unused axes."""
+    mesh = np.meshgrid(*coords, indexing="ij")
+    x = np.zeros((mesh[0].size, 3))
+    for k, xk in enumerate(mesh):
+        x[:, k] = xk.ravel()
+    return x
+
+
+def cubic(n, lo, hi) -> np.ndarray:
+    """Cubic (square in 2D, uniform in 1D) lattice of ``n[k]`` cells per axis at cell centres.
+
+    n: cells per used axis; lo, hi: region bounds (length units). Returns (prod(n), 3) positions.
+    """
+    n, lo, hi = _axes(n, lo, hi)
+    a = (hi - lo) / n
+    return _grid([lo[k] + (np.arange(n[k]) + 0.5) * a[k] for k in range(len(n))])
+
+
+def bcc(n, lo, hi) -> np.ndarray:
+    """Body-centred cubic lattice: cell centres and cell corners of ``n[k]`` cells per axis.
+
+    n: cells per used axis of each sub-lattice; lo, hi: region bounds (length units).
+    Returns (2 prod(n), 3) positions, the centre sub-lattice first.
+    """
+    n, lo, hi = _axes(n, lo, hi)
+    a = (hi - lo) / n
+    corners = _grid([lo[k] + np.arange(n[k]) * a[k] for k in range(len(n))])
+    return np.concatenate([cubic(n, lo, hi), corners])
+
+
+def lattice(layout: str, points_per_side, lo, hi) -> np.ndarray:
+    """The ``layout`` ("cubic" or "bcc") lattice with ``points_per_side[k]`` points along axis k.
+
+    For "bcc" every entry must be even (p/2 cells per sub-lattice). Returns (N, 3) positions with
+    N = prod(p) for cubic and 2 prod(p/2) for BCC.
+    """
+    p = np.atleast_1d(np.asarray(points_per_side))
+    if not np.issubdtype(p.dtype, np.integer):
+        raise ValueError(f"lattice: points per side must be integers, got {p.tolist()}")
+    if layout == "cubic":
+        return cubic(p, lo, hi)
+    if layout == "bcc":
+        if np.any(p % 2):
+            raise ValueError(f"lattice: a BCC lattice needs an even number of points per side, "
+                             f"got {p.tolist()}")
+        return bcc(p // 2, lo, hi)
+    raise ValueError(f"lattice: unknown layout {layout!r}; known layouts: {list(LAYOUTS)}")

@@ -1,0 +1,143 @@
+"""The scheme protocol and the registry of hydro scheme plugins.
+
+A scheme is a :class:`Scheme` descriptor (name, fields, parameters, loops) plus a compiled module
+that instantiates the core's loop templates (``sphcore/templates/loops.pxi``) with its own inline
+hooks and pair interactions. Built-in schemes are the sub-packages of ``schemes/`` exposing
+``SCHEME``; third-party packages register theirs in the ``sphpkg.schemes`` entry-point group.
+"""
+from __future__ import annotations
+
+import difflib
+import importlib
+import pkgutil
+from dataclasses import dataclass, field
+from importlib.metadata import entry_points
+
+from .config import ParamSpec
+from .fields import FieldSpec
+
+ENTRY_POINT_GROUP = "sphpkg.schemes"
+LOOPS = ("density", "gradient", "force")
+
+
+class UnknownSchemeError(KeyError):
+    def __str__(self):
+        return self.args[0]
+
+
+@dataclass(frozen=True)
+class Scheme:
+    """What a scheme plugin declares.
+
+    name         registry name (``sphenix``, ``anarchy-pe``, ``traditional``)
+    module       dotted path of its compiled module (instantiates sphcore/templates/loops.pxi)
+    fields       the scheme's own particle fields (core fields are always there)
+    parameters   its ``SPH:`` parameters, SWIFT names and defaults
+    loops        which neighbour loops it runs, in order, from LOOPS
+    description  one line for ``sph schemes``
+    """
+
+    name: str
+    module: str
+    fields: tuple[FieldSpec, ...]
+    parameters: tuple[ParamSpec, ...]
+    loops: tuple[str, ...] = ("density", "force")
+    description: str = ""
+    thermodynamic_variable: str = "u"
+    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        bad = [l for l in self.loops if l not in LOOPS]
+        if bad or self.loops[0] != "density" or self.loops[-1] != "force":
+            raise ValueError(f"scheme {self.name!r}: loops must run density, [gradient,] force; got {self.loops}")
+
+    def compiled(self):
+        return importlib.import_module(self.module)
+
+    def bind(self, particles, kernel, core_params: dict, params: dict, gamma: float) -> "BoundScheme":
+        """Declare the scheme's fields on the particle set and build its compiled state."""
+        for spec in self.fields:
+            particles.declare(spec)
+        full = {p.name: params.get(p.name, p.default) for p in self.parameters}
+        return BoundScheme(self, particles, kernel, core_params, full, gamma)
+
+
+class BoundScheme:
+    """A scheme attached to one particle set: the integrator's only handle on the hydro physics."""
+
+    def __init__(self, scheme: Scheme, particles, kernel, core_params, params, gamma):
+        self.scheme = scheme
+        self.params = params
+        self.gamma = gamma
+        self.kernel = kernel
+        self._mod = scheme.compiled()
+        self._state = self._mod.SchemeState(particles, kernel, core_params, params, gamma)
+
+    @property
+    def name(self):
+        return self.scheme.name
+
+    def set_time_base(self, time_base: float):
+        self._state.set_time_base(time_base)
+
+    def density(self, tree, active):
+        """Density loop with the h iteration; returns the number of iterations."""
+        return self._mod.density(self._state, tree, active)
+
+    def gradient(self, tree, active):
+        if "gradient" in self.scheme.loops:
+            self._mod.gradient(self._state, tree, active)
+
+    def force(self, tree, active):
+        self._mod.force(self._state, tree, active)
+
+    def drift(self, dt: float):
+        self._mod.drift(self._state, dt)
+
+    def kick(self, active, dt: float):
+        self._mod.kick(self._state, active, dt)
+
+    def reset_predicted(self, active):
+        self._mod.reset_predicted(self._state, active)
+
+    def timesteps(self, active):
+        return self._mod.timesteps(self._state, active)
+
+    def convert_quantities(self):
+        self._mod.convert_quantities(self._state)
+
+    def refit(self, tree):
+        self._mod.refit(self._state, tree)
+
+
+def _builtin_schemes() -> dict:
+    import schemes
+
+    found = {}
+    for info in pkgutil.iter_modules(schemes.__path__):
+        if info.ispkg:
+            mod = importlib.import_module(f"schemes.{info.name}")
+            scheme = getattr(mod, "SCHEME", None)
+            if isinstance(scheme, Scheme):
+                found[scheme.name] = scheme
+    return found
+
+
+def registry() -> dict:
+    """All schemes by name: built-ins, then entry points of ENTRY_POINT_GROUP."""
+    found = _builtin_schemes()
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        scheme = ep.load()
+        if not isinstance(scheme, Scheme):
+            raise TypeError(f"entry point {ep.name!r} of {ENTRY_POINT_GROUP} is not a sphcore.scheme.Scheme")
+        found.setdefault(scheme.name, scheme)
+    return found
+
+
+def get_scheme(name: str) -> Scheme:
+    schemes = registry()
+    if name in schemes:
+        return schemes[name]
+    close = difflib.get_close_matches(name, list(schemes), n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    raise UnknownSchemeError(f"unknown scheme {name!r}{hint}; registered: {', '.join(sorted(schemes))}")

@@ -1,0 +1,391 @@
+# Loop skeletons of the core, instantiated inside each scheme's compiled module.
+#
+# Include after the scheme has defined (all `cdef inline ... noexcept nogil`, taking `Ctx* x`):
+#   scheme_density_init(x, i)                      zero the scheme's density accumulators of i
+#   scheme_density_pair(x, i, j, r, dx, wi, wi_du) gather pair, kernel values at u = r/h_i
+#   scheme_end_density(x, i)                        finish the scheme's density sums of i
+#   scheme_no_neighbours(x, i)                      fallback when h reached h_max with no neighbours
+#   scheme_prepare_after_density(x, i)              prepare_gradient (or prepare_force) of i
+#   scheme_force_pair(x, i, j, r, dx)               force pair, r < max(H_i, H_j); update i only
+#   scheme_end_force(x, i)
+#   scheme_predict_extra(x, i, dt)                  drift of the scheme's predicted quantities
+#   scheme_kick_extra(x, i, dt)                     kick of the evolved thermodynamic variable
+#   scheme_reset_predicted(x, i)                    after kick2: predicted = full values
+#   scheme_timestep(x, i) -> double                 the scheme's own time-step limit (or inf)
+#   scheme_convert_quantities(x, i)                 once after the first density pass
+#   scheme_fill_fields(SchemeFields*, particles) except -1
+#   scheme_fill_params(SchemeParams*, dict) except -1
+# and, with HAS_GRADIENT_LOOP (see gradient_loop.pxi), the gradient hooks.
+#
+# Rules the hooks rely on: every loop accumulates into active particle i only (one-sided; no
+# atomics, and results do not depend on the thread count); a pair function may read neighbour
+# fields only if no hook of the same pass writes them.
+
+from cython.parallel cimport parallel, prange
+from libc.math cimport fabs, fmax, fmin, log, sqrt, INFINITY
+from libc.stdlib cimport free, malloc
+cimport numpy as cnp
+import numpy as np
+
+from sphcore.core_fields cimport CoreFields, CoreParams, fill_core_fields
+from sphcore.kernels cimport Kernel, KernelFunction, kernel_deval, pow_dim
+from sphcore.neighbours cimport (IntBuffer, Tree, TreeData, TreeNode, buffer_free, buffer_init,
+                                 collect_candidates, nearest_image)
+
+cnp.import_array()
+
+cdef extern from "float.h":
+    double FLT_MIN
+
+
+cdef class SchemeState:
+    """Compiled state of one scheme bound to one particle set: C views of its fields and params."""
+    cdef Ctx x
+    cdef readonly object particles
+    cdef readonly object kernel
+
+    def __init__(self, particles, KernelFunction kernel, dict core_params, dict scheme_params,
+                 double gamma):
+        self.particles = particles
+        self.kernel = kernel
+        fill_core_fields(&self.x.c, particles, gamma)
+        self.x.k = kernel.k
+        self.x.cp.eta_d = kernel.k.eta_d
+        self.x.cp.h_tolerance = core_params["h_tolerance"]
+        self.x.cp.h_max = core_params["h_max"]
+        self.x.cp.h_min = core_params["h_min"]
+        self.x.cp.cfl = core_params["CFL_condition"]
+        self.x.cp.log_volume_change = log(core_params["max_volume_change"]) / particles.dim
+        self.x.cp.u_min = core_params["u_min"]
+        self.x.cp.time_base = core_params.get("time_base", 0.0)
+        self.x.cp.max_iterations = core_params["max_ghost_iterations"]
+        self.x.cp.mass_weighted_ngb = 1 if core_params["use_mass_weighted_num_ngb"] else 0
+        scheme_fill_fields(&self.x.s, particles)
+        scheme_fill_params(&self.x.sp, scheme_params)
+
+    def set_time_base(self, double time_base):
+        self.x.cp.time_base = time_base
+
+
+cdef inline double pair_separation(const CoreFields* c, int i, int j, double* dx) noexcept nogil:
+    """dx = x_i - x_j (minimum image); returns r^2."""
+    cdef double r2 = 0.0
+    cdef int k
+    for k in range(3):
+        dx[k] = nearest_image(c.x[3 * i + k] - c.x[3 * j + k], c.box[k], c.half_box[k], c.periodic[k])
+        r2 += dx[k] * dx[k]
+    return r2
+
+
+cdef inline double particle_dt(const Ctx* x, int i) noexcept nogil:
+    """Length of particle i's current time-step (0 for bin 0)."""
+    cdef int b = x.c.time_bin[i]
+    if b <= 0:
+        return 0.0
+    return (<double> (1ULL << (b + 1))) * x.cp.time_base
+
+
+cdef inline double support(const Ctx* x, int i) noexcept nogil:
+    """Compact support radius H_i = gamma_K h_i."""
+    return x.k.gamma * x.c.h[i]
+
+
+# ------------------------------------------------------------------------------------------------
+# Density loop and smoothing-length iteration (kernels.md section 5)
+
+cdef inline int density_update_particle(Ctx* x, int i, const IntBuffer* cand,
+                                        double* left, double* right) noexcept nogil:
+    """Density sums of i at its current h, then one Newton step. Returns 1 if accepted."""
+    cdef CoreFields* c = &x.c
+    cdef int d = c.dim, jj, j
+    cdef double h_old = c.h[i], hinv = 1.0 / h_old, H = x.k.gamma * h_old
+    cdef double H2 = H * H, r2, r, ui, wi, wi_du, dx[3]
+    cdef double wc = 0.0, wc_dh = 0.0, rs = 0.0, rs_dh = 0.0, dwdh
+    scheme_density_init(x, i)
+    for jj in range(cand.size):
+        j = cand.data[jj]
+        if j == i:
+            continue
+        r2 = pair_separation(c, i, j, dx)
+        if r2 >= H2:
+            continue
+        r = sqrt(r2)
+        ui = r * hinv
+        kernel_deval(&x.k, ui, &wi, &wi_du)
+        dwdh = d * wi + ui * wi_du
+        wc += wi
+        wc_dh -= dwdh
+        rs += c.m[j] * wi
+        rs_dh -= c.m[j] * dwdh
+        scheme_density_pair(x, i, j, r, dx, wi, wi_du)
+
+    cdef bint no_ngb = wc < 1e-5 * x.k.w_root
+    cdef double h_new, f, fp, hd_inv, h
+    cdef double eta_d = x.cp.eta_d, N
+    if no_ngb:
+        h_new = 2.0 * h_old
+    else:
+        wc += x.k.w_root
+        wc_dh -= d * x.k.w_root
+        rs += c.m[i] * x.k.w_root
+        rs_dh -= d * c.m[i] * x.k.w_root
+        hd_inv = 1.0 / pow_dim(h_old, d)
+        c.rho[i] = rs * hd_inv
+        c.rho_dh[i] = rs_dh * hd_inv * hinv
+        c.wcount[i] = wc * hd_inv
+        c.wcount_dh[i] = wc_dh * hd_inv * hinv
+        if x.cp.mass_weighted_ngb:
+            c.wcount[i] = c.rho[i] / c.m[i]
+            c.wcount_dh[i] = c.rho_dh[i] / c.m[i]
+        scheme_end_density(x, i)
+        N = c.wcount[i] * pow_dim(h_old, d)
+        f = N - eta_d
+        fp = (c.wcount_dh[i] * h_old + d * c.wcount[i]) * pow_dim(h_old, d) * hinv
+        if N < eta_d:
+            left[i] = fmax(left[i], h_old)
+        if N > eta_d:
+            right[i] = fmin(right[i], h_old)
+        if (h_old >= x.cp.h_max and f < 0.0) or (h_old <= x.cp.h_min and f > 0.0):
+            return 1
+        h_new = h_old - f / (fp + FLT_MIN)
+        h_new = fmin(fmax(h_new, 0.5 * h_old), 2.0 * h_old)
+        h_new = fmin(fmax(h_new, left[i]), right[i])
+
+    if fabs(h_new - h_old) <= x.cp.h_tolerance * h_old:
+        return 1
+    if (h_new == left[i] and h_old == right[i]) or (h_old == left[i] and h_new == right[i]):
+        h = ((pow_dim(left[i], d) + pow_dim(right[i], d)) * 0.5) ** (1.0 / d)
+    else:
+        h = h_new
+    if x.cp.h_min < h < x.cp.h_max:
+        c.h[i] = h
+        return 0
+    if h <= x.cp.h_min:
+        c.h[i] = x.cp.h_min
+        return 1
+    c.h[i] = x.cp.h_max
+    if no_ngb:
+        scheme_no_neighbours(x, i)
+    return 1
+
+
+cdef int density_pass(Ctx* x, const TreeData* t, const int* leaves, int n_leaves,
+                      unsigned char* pending, double* left, double* right) noexcept nogil:
+    """One iteration over the pending particles of the given leaves. Returns -1 on failure."""
+    cdef int li, i
+    cdef int failed[1]
+    cdef double reach
+    cdef const TreeNode* leaf
+    cdef IntBuffer* cand       # one per thread: assigned inside the parallel block, so private
+    failed[0] = 0
+    with parallel():
+        cand = <IntBuffer*> malloc(sizeof(IntBuffer))
+        if cand == NULL or buffer_init(cand, 1024) != 0:
+            failed[0] = 1
+        for li in prange(n_leaves, schedule="dynamic", chunksize=4):
+            if cand == NULL:
+                continue
+            leaf = &t.nodes[t.leaves[leaves[li]]]
+            reach = 0.0
+            for i in range(leaf.start, leaf.start + leaf.count):
+                if pending[i]:
+                    reach = fmax(reach, support(x, i))
+            if reach == 0.0:
+                continue
+            if collect_candidates(t, leaf.lo, leaf.hi, reach, False, cand) != 0:
+                failed[0] = 1
+                continue
+            for i in range(leaf.start, leaf.start + leaf.count):
+                if pending[i] and density_update_particle(x, i, cand, left, right):
+                    pending[i] = 0
+        if cand != NULL:
+            buffer_free(cand)
+            free(cand)
+    return -failed[0]
+
+
+def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
+    """Density loop with the smoothing-length iteration for the active particles (tree order
+    indices), then the scheme's prepare hook. Returns the number of iterations used; raises
+    RuntimeError naming the particles that did not converge."""
+    cdef Ctx* x = &state.x
+    cdef int n = x.c.n, n_act = active.shape[0], it, k
+    pending_arr = np.zeros(n, dtype=np.uint8)
+    pending_arr[active] = 1
+    left_arr = np.zeros(n)
+    right_arr = np.full(n, x.cp.h_max)
+    cdef unsigned char[::1] pending = pending_arr
+    cdef double[::1] left = left_arr, right = right_arr
+    cdef int[::1] act = active
+    cdef int[::1] leaves
+    refit(state, tree)
+    for it in range(x.cp.max_iterations):
+        todo = np.flatnonzero(pending_arr)
+        if todo.size == 0:
+            break
+        leaves = active_leaves(tree, todo)
+        with nogil:
+            if density_pass(x, &tree.data, &leaves[0], leaves.shape[0], &pending[0],
+                            &left[0], &right[0]) != 0:
+                with gil:
+                    raise MemoryError("density loop: out of memory for neighbour candidates")
+    else:
+        todo = np.flatnonzero(pending_arr)
+        if todo.size:
+            ids = state.particles.ids[todo[:10]].tolist()
+            raise RuntimeError(
+                f"smoothing-length iteration did not converge after {x.cp.max_iterations} iterations "
+                f"for {todo.size} particle(s); ids {ids}, h {state.particles.h[todo[:10]].tolist()}, "
+                f"n {state.particles.n[todo[:10]].tolist()}")
+    with nogil:
+        for k in prange(n_act, schedule="static"):
+            scheme_prepare_after_density(x, act[k])
+    return it + 1
+
+
+# ------------------------------------------------------------------------------------------------
+# Force loop: neighbours with r < max(H_i, H_j), accumulating into active i only
+
+cdef int force_pass(Ctx* x, const TreeData* t, const int* leaves, int n_leaves,
+                    const unsigned char* active) noexcept nogil:
+    cdef int li, i, jj, j
+    cdef int failed[1]
+    cdef double reach, r2, Hi, Hj, dx[3]
+    cdef const TreeNode* leaf
+    cdef IntBuffer* cand       # one per thread: assigned inside the parallel block, so private
+    failed[0] = 0
+    with parallel():
+        cand = <IntBuffer*> malloc(sizeof(IntBuffer))
+        if cand == NULL or buffer_init(cand, 1024) != 0:
+            failed[0] = 1
+        for li in prange(n_leaves, schedule="dynamic", chunksize=4):
+            if cand == NULL:
+                continue
+            leaf = &t.nodes[t.leaves[leaves[li]]]
+            reach = 0.0
+            for i in range(leaf.start, leaf.start + leaf.count):
+                if active[i]:
+                    reach = fmax(reach, support(x, i))
+            if collect_candidates(t, leaf.lo, leaf.hi, reach, True, cand) != 0:
+                failed[0] = 1
+                continue
+            for i in range(leaf.start, leaf.start + leaf.count):
+                if not active[i]:
+                    continue
+                Hi = support(x, i)
+                for jj in range(cand.size):
+                    j = cand.data[jj]
+                    if j == i:
+                        continue
+                    r2 = pair_separation(&x.c, i, j, dx)
+                    Hj = support(x, j)
+                    if r2 < Hi * Hi or r2 < Hj * Hj:
+                        scheme_force_pair(x, i, j, sqrt(r2), dx)
+                scheme_end_force(x, i)
+        if cand != NULL:
+            buffer_free(cand)
+            free(cand)
+    return -failed[0]
+
+
+cdef object active_leaves(Tree tree, active):
+    """Sorted leaf numbers holding at least one of the given particles."""
+    leaf_of = np.asarray(<int[:tree.data.n]> tree.data.leaf_of)
+    return np.unique(leaf_of[active]).astype(np.int32)
+
+
+def refit(SchemeState state, Tree tree):
+    """Refit the tree's boxes and H_max to the current positions and smoothing lengths."""
+    p = state.particles
+    tree.refit(p.x, state.kernel.gamma * p.h)
+
+
+def force(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
+    """Force loop for the active particles (refits the tree to the converged H first)."""
+    cdef Ctx* x = &state.x
+    cdef int n = x.c.n
+    flags = np.zeros(n, dtype=np.uint8)
+    flags[active] = 1
+    cdef unsigned char[::1] fl = flags
+    cdef int[::1] leaves = active_leaves(tree, active)
+    if leaves.shape[0] == 0:
+        return
+    refit(state, tree)
+    with nogil:
+        if force_pass(x, &tree.data, &leaves[0], leaves.shape[0], &fl[0]) != 0:
+            with gil:
+                raise MemoryError("force loop: out of memory for neighbour candidates")
+
+
+# ------------------------------------------------------------------------------------------------
+# Per-particle operations of the integrator
+
+def drift(SchemeState state, double dt):
+    """Drift every particle by dt: x += v_full dt, v += a dt, the scheme's predictions."""
+    cdef Ctx* x = &state.x
+    cdef CoreFields* c = &x.c
+    cdef int i, k
+    with nogil:
+        for i in prange(c.n, schedule="static"):
+            for k in range(3):
+                c.x[3 * i + k] += c.v_full[3 * i + k] * dt
+                c.v[3 * i + k] += c.a[3 * i + k] * dt
+            scheme_predict_extra(x, i, dt)
+    state.particles.wrap_positions()
+
+
+def kick(SchemeState state, cnp.ndarray[int, ndim=1] active, double dt):
+    """Kick the active particles by dt: v_full += a dt and the scheme's kick of its variable."""
+    cdef Ctx* x = &state.x
+    cdef CoreFields* c = &x.c
+    cdef int[::1] act = active
+    cdef int n_act = act.shape[0], kk, i, k
+    with nogil:
+        for kk in prange(n_act, schedule="static"):
+            i = act[kk]
+            for k in range(3):
+                c.v_full[3 * i + k] += c.a[3 * i + k] * dt
+            scheme_kick_extra(x, i, dt)
+
+
+def reset_predicted(SchemeState state, cnp.ndarray[int, ndim=1] active):
+    """After kick2: predicted values become the full ones (v = v_full, scheme variables)."""
+    cdef Ctx* x = &state.x
+    cdef CoreFields* c = &x.c
+    cdef int[::1] act = active
+    cdef int n_act = act.shape[0], kk, i, k
+    with nogil:
+        for kk in prange(n_act, schedule="static"):
+            i = act[kk]
+            for k in range(3):
+                c.v[3 * i + k] = c.v_full[3 * i + k]
+            scheme_reset_predicted(x, i)
+
+
+def timesteps(SchemeState state, cnp.ndarray[int, ndim=1] active):
+    """Time-step of each active particle: min(CFL, h-change limit, scheme limit) [time]."""
+    cdef Ctx* x = &state.x
+    cdef CoreFields* c = &x.c
+    cdef int[::1] act = active
+    cdef int n_act = act.shape[0], kk, i
+    out = np.empty(n_act)
+    cdef double[::1] dt = out
+    cdef double dt_cfl, dt_h
+    with nogil:
+        for kk in prange(n_act, schedule="static"):
+            i = act[kk]
+            dt_cfl = 2.0 * x.cp.cfl * support(x, i) / c.vsig[i]
+            dt_h = INFINITY
+            if c.dh_dt[i] != 0.0:
+                dt_h = fabs(x.cp.log_volume_change * c.h[i] / c.dh_dt[i])
+            dt[kk] = fmin(fmin(dt_cfl, dt_h), scheme_timestep(x, i))
+    return out
+
+
+def convert_quantities(SchemeState state):
+    """Once, after the first density pass (spec: convert_quantities)."""
+    cdef Ctx* x = &state.x
+    cdef int i
+    with nogil:
+        for i in prange(x.c.n, schedule="static"):
+            scheme_convert_quantities(x, i)
