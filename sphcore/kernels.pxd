@@ -47,6 +47,15 @@ cdef inline double kernel_dwdu(const Kernel* k, double u) noexcept nogil:
     return dw
 
 
+cdef inline double dmax(double a, double b) noexcept nogil:
+    """max without libm's NaN handling (fmax is an out-of-line call without -ffast-math)."""
+    return a if a > b else b
+
+
+cdef inline double dmin(double a, double b) noexcept nogil:
+    return a if a < b else b
+
+
 cdef inline double pow_dim(double x, int dim) noexcept nogil:
     """x^dim for dim in 1..3 without pow()."""
     if dim == 3:

@@ -1,6 +1,7 @@
 """Tree construction, refitting and neighbour queries (compiled; see neighbours.pxd)."""
 from libc.stdlib cimport free, malloc, realloc
-from libc.math cimport fmax, fmin, sqrt
+from libc.math cimport sqrt
+from sphcore.kernels cimport dmax as fmax, dmin as fmin
 from cython.parallel cimport parallel, prange
 
 import numpy as np
@@ -22,18 +23,16 @@ cdef void buffer_free(IntBuffer* b) noexcept nogil:
     b.capacity = 0
 
 
-cdef inline int buffer_push_range(IntBuffer* b, int start, int count) noexcept nogil:
+cdef inline int buffer_push(IntBuffer* b, int value) noexcept nogil:
     cdef int* grown
-    cdef int k
-    if b.size + count > b.capacity:
-        grown = <int*> realloc(b.data, 2 * (b.size + count) * sizeof(int))
+    if b.size == b.capacity:
+        grown = <int*> realloc(b.data, 2 * (b.size + 16) * sizeof(int))
         if grown == NULL:
             return -1
         b.data = grown
-        b.capacity = 2 * (b.size + count)
-    for k in range(count):
-        b.data[b.size + k] = start + k
-    b.size += count
+        b.capacity = 2 * (b.size + 16)
+    b.data[b.size] = value
+    b.size += 1
     return 0
 
 
@@ -56,8 +55,8 @@ cdef inline double box_distance2(const TreeData* t, const double* alo, const dou
 
 cdef int collect_candidates(const TreeData* t, const double* lo, const double* hi, double reach,
                             bint symmetric, IntBuffer* out) noexcept nogil:
-    """Append to `out` every particle in a leaf whose box lies within `reach` of the box [lo, hi]
-    (within max(reach, node H_max) when `symmetric`). Returns -1 on allocation failure."""
+    """Fill `out` with the node index of every leaf whose box lies within `reach` of the box
+    [lo, hi] (within max(reach, leaf H_max) when `symmetric`). Returns -1 on allocation failure."""
     cdef int stack[128]
     cdef int top = 0, ni
     cdef double r
@@ -73,7 +72,7 @@ cdef int collect_candidates(const TreeData* t, const double* lo, const double* h
         if box_distance2(t, lo, hi, node) >= r * r:
             continue
         if node.left < 0:
-            if buffer_push_range(out, node.start, node.count) != 0:
+            if buffer_push(out, ni) != 0:
                 return -1
         else:
             stack[top] = node.right
@@ -118,13 +117,17 @@ cdef class Tree:
 
     Nodes split a contiguous range at the highest Morton bit in which its first and last keys differ
     (octree-like cells), or at the middle for identical keys; leaves hold at most `leaf_size` particles.
+    Loops walk the tree once per *group* (the largest nodes with at most `group_size` particles) and
+    test each particle of the group against the candidate leaves' boxes.
     Build once after sorting; `refit` after positions or H change (boxes and H_max bottom-up).
     """
 
-    def __init__(self, double[:, ::1] x, double[::1] H, keys, box_size, periodic, int leaf_size=12):
+    def __init__(self, double[:, ::1] x, double[::1] H, keys, box_size, periodic, int leaf_size=8,
+                 int group_size=32):
         cdef unsigned long long[::1] kv = np.ascontiguousarray(keys, dtype=np.uint64)
         cdef int n = x.shape[0]
         self.leaf_size = leaf_size
+        self.group_size = max(group_size, leaf_size)
         max_nodes = max(1, 2 * n)
         self._nodes_buf = np.zeros(max_nodes * sizeof(TreeNode), dtype=np.uint8)
         self._leaf_of_buf = np.zeros(n, dtype=np.int32)
@@ -141,10 +144,11 @@ cdef class Tree:
         cdef int n_nodes = 0, s, e, ni, mid, bit, lo_i, hi_i, m
         cdef unsigned long long mask
         cdef TreeNode* node
-        stack = [(0, n, -1, 0)]
+        stack = [(0, n, -1, 0, False)]
         leaves = []
+        groups = []
         while stack:
-            s, e, parent, side = stack.pop()
+            s, e, parent, side, grouped = stack.pop()
             ni = n_nodes
             n_nodes += 1
             node = &self.data.nodes[ni]
@@ -157,6 +161,9 @@ cdef class Tree:
                     self.data.nodes[parent].left = ni
                 else:
                     self.data.nodes[parent].right = ni
+            if not grouped and e - s <= self.group_size:
+                groups.append(ni)
+                grouped = True
             if e - s <= leaf_size:
                 leaves.append(ni)
                 continue
@@ -173,8 +180,8 @@ cdef class Tree:
                     else:
                         lo_i = m + 1
                 mid = lo_i
-            stack.append((mid, e, ni, 1))
-            stack.append((s, mid, ni, 0))
+            stack.append((mid, e, ni, 1, grouped))
+            stack.append((s, mid, ni, 0, grouped))
         self.data.n_nodes = n_nodes
         # pre-order numbering puts leaves in curve order when sorted by start
         leaves.sort(key=lambda l: self.data.nodes[l].start)
@@ -186,6 +193,18 @@ cdef class Tree:
             node = &self.data.nodes[lv[li]]
             for m in range(node.start, node.start + node.count):
                 lof[m] = li
+        groups.sort(key=lambda g: self.data.nodes[g].start)
+        self._groups_buf = np.asarray(groups, dtype=np.int32)
+        self._group_of_buf = np.zeros(n, dtype=np.int32)
+        cdef int[::1] gv = self._groups_buf
+        cdef int[::1] gof = self._group_of_buf
+        self.data.groups = &gv[0]
+        self.data.n_groups = len(groups)
+        self.data.group_of = &gof[0] if n > 0 else NULL
+        for li in range(self.data.n_groups):
+            node = &self.data.nodes[gv[li]]
+            for m in range(node.start, node.start + node.count):
+                gof[m] = li
         self.refit(x, H)
 
     cpdef refit(self, double[:, ::1] x, double[::1] H):
@@ -223,6 +242,10 @@ cdef class Tree:
         return self.data.n_leaves
 
     @property
+    def n_groups(self):
+        return self.data.n_groups
+
+    @property
     def n_nodes(self):
         return self.data.n_nodes
 
@@ -237,8 +260,8 @@ cdef class Tree:
         cdef int li
         self.refit(x, H)
         with nogil:
-            for li in prange(self.data.n_leaves, schedule="dynamic"):
-                _leaf_pairs(t, li, x, H, symmetric, &cnt[0], NULL, NULL)
+            for li in prange(self.data.n_groups, schedule="dynamic"):
+                _group_pairs(t, li, x, H, symmetric, &cnt[0], NULL, NULL)
         offsets = np.zeros(n + 1, dtype=np.int64)
         np.cumsum(counts[:n], out=offsets[1:])
         indices = np.empty(offsets[n], dtype=np.int32)
@@ -246,20 +269,21 @@ cdef class Tree:
         cdef int[::1] idx = indices
         if offsets[n] > 0:
             with nogil:
-                for li in prange(self.data.n_leaves, schedule="dynamic"):
-                    _leaf_pairs(t, li, x, H, symmetric, NULL, &off[0], &idx[0])
+                for li in prange(self.data.n_groups, schedule="dynamic"):
+                    _group_pairs(t, li, x, H, symmetric, NULL, &off[0], &idx[0])
         return offsets, indices
 
 
 
-cdef void _leaf_pairs(const TreeData* t, int li, double[:, ::1] x, double[::1] H, bint symmetric,
-                      long long* counts, const long long* offsets, int* indices) noexcept nogil:
-    """Count (counts != NULL) or list the pairs of one leaf's particles."""
-    cdef const TreeNode* leaf = &t.nodes[t.leaves[li]]
+cdef void _group_pairs(const TreeData* t, int li, double[:, ::1] x, double[::1] H, bint symmetric,
+                       long long* counts, const long long* offsets, int* indices) noexcept nogil:
+    """Count (counts != NULL) or list the pairs of one group's particles."""
+    cdef const TreeNode* leaf = &t.nodes[t.groups[li]]
+    cdef const TreeNode* other
     cdef IntBuffer buf
     cdef int i, j, c, k
     cdef long long pos
-    cdef double dx, r2, reach = 0.0, Hij
+    cdef double dx, r2, reach = 0.0, Hij, reach_i
     for i in range(leaf.start, leaf.start + leaf.count):
         reach = fmax(reach, H[i])
     if buffer_init(&buf, 256) != 0:
@@ -268,18 +292,22 @@ cdef void _leaf_pairs(const TreeData* t, int li, double[:, ::1] x, double[::1] H
     for i in range(leaf.start, leaf.start + leaf.count):
         pos = offsets[i] if offsets != NULL else 0
         for c in range(buf.size):
-            j = buf.data[c]
-            if j == i:
+            other = &t.nodes[buf.data[c]]
+            reach_i = fmax(H[i], other.hmax) if symmetric else H[i]
+            if point_box_distance2(t, &x[i, 0], other) >= reach_i * reach_i:
                 continue
-            r2 = 0.0
-            for k in range(3):
-                dx = nearest_image(x[i, k] - x[j, k], t.box[k], t.half_box[k], t.periodic[k])
-                r2 = r2 + dx * dx
-            Hij = fmax(H[i], H[j]) if symmetric else H[i]
-            if r2 < Hij * Hij:
-                if counts != NULL:
-                    counts[i] += 1
-                else:
-                    indices[pos] = j
-                    pos += 1
+            for j in range(other.start, other.start + other.count):
+                if j == i:
+                    continue
+                r2 = 0.0
+                for k in range(3):
+                    dx = nearest_image(x[i, k] - x[j, k], t.box[k], t.half_box[k], t.periodic[k])
+                    r2 = r2 + dx * dx
+                Hij = fmax(H[i], H[j]) if symmetric else H[i]
+                if r2 < Hij * Hij:
+                    if counts != NULL:
+                        counts[i] += 1
+                    else:
+                        indices[pos] = j
+                        pos += 1
     buffer_free(&buf)

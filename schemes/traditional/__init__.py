@@ -20,5 +20,6 @@ SCHEME = Scheme(
         FieldSpec("curl_v", components=3, units=INVERSE_TIME, description="Local velocity curls"),
         FieldSpec("F", units=MASS, description="Grad-h term F_i"),
         FieldSpec("B", units=DIMENSIONLESS, description="Viscosity alpha times the Balsara factor"),
+        FieldSpec("P_rho2", units={"M": -1, "L": 5, "t": -2}, description="P / rho^2 for the force loop"),
     ),
 )

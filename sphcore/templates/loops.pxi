@@ -1,13 +1,16 @@
 # Loop skeletons of the core, instantiated inside each scheme's compiled module.
 #
-# Include after the scheme has defined (all `cdef inline ... noexcept nogil`, taking `Ctx* x`):
-#   scheme_density_init(x, i)                      zero the scheme's density accumulators of i
-#   scheme_density_pair(x, i, j, r, dx, wi, wi_du) gather pair, kernel values at u = r/h_i
-#   scheme_end_density(x, i)                        finish the scheme's density sums of i
+# Include after the scheme has defined the accumulator structs `DensityAcc` and `ForceAcc`
+# (per-particle sums kept on the stack while i's neighbours are visited, so they stay in
+# registers) and these hooks (all `cdef inline ... noexcept nogil`, taking `Ctx* x`):
+#   scheme_density_init(x, i, DensityAcc* a)         start i's density sums
+#   scheme_density_pair(x, i, j, r, dx, wi, wi_du, a) gather pair, kernel values at u = r/h_i
+#   scheme_end_density(x, i, a)                        finish and store i's density sums
 #   scheme_no_neighbours(x, i)                      fallback when h reached h_max with no neighbours
 #   scheme_prepare_after_density(x, i)              prepare_gradient (or prepare_force) of i
-#   scheme_force_pair(x, i, j, r, dx)               force pair, r < max(H_i, H_j); update i only
-#   scheme_end_force(x, i)
+#   scheme_force_begin(x, i, ForceAcc* a)           start i's force sums (and cache i's inputs)
+#   scheme_force_pair(x, i, j, r, dx, a)            force pair, r < max(H_i, H_j); update a only
+#   scheme_end_force(x, i, a)                       store i's results
 #   scheme_predict_extra(x, i, dt)                  drift of the scheme's predicted quantities
 #   scheme_kick_extra(x, i, dt)                     kick of the evolved thermodynamic variable
 #   scheme_reset_predicted(x, i)                    after kick2: predicted = full values
@@ -22,15 +25,15 @@
 # fields only if no hook of the same pass writes them.
 
 from cython.parallel cimport parallel, prange
-from libc.math cimport fabs, fmax, fmin, log, sqrt, INFINITY
+from libc.math cimport fabs, log, sqrt, INFINITY
 from libc.stdlib cimport free, malloc
 cimport numpy as cnp
 import numpy as np
 
 from sphcore.core_fields cimport CoreFields, CoreParams, fill_core_fields
-from sphcore.kernels cimport Kernel, KernelFunction, kernel_deval, pow_dim
+from sphcore.kernels cimport Kernel, KernelFunction, kernel_deval, pow_dim, dmax as fmax, dmin as fmin
 from sphcore.neighbours cimport (IntBuffer, Tree, TreeData, TreeNode, buffer_free, buffer_init,
-                                 collect_candidates, nearest_image)
+                                 collect_candidates, nearest_image, point_box_distance2)
 
 cnp.import_array()
 
@@ -93,31 +96,36 @@ cdef inline double support(const Ctx* x, int i) noexcept nogil:
 # ------------------------------------------------------------------------------------------------
 # Density loop and smoothing-length iteration (kernels.md section 5)
 
-cdef inline int density_update_particle(Ctx* x, int i, const IntBuffer* cand,
+cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const IntBuffer* cand,
                                         double* left, double* right) noexcept nogil:
     """Density sums of i at its current h, then one Newton step. Returns 1 if accepted."""
     cdef CoreFields* c = &x.c
-    cdef int d = c.dim, jj, j
+    cdef int d = c.dim, cl, j
+    cdef const TreeNode* other
     cdef double h_old = c.h[i], hinv = 1.0 / h_old, H = x.k.gamma * h_old
     cdef double H2 = H * H, r2, r, ui, wi, wi_du, dx[3]
     cdef double wc = 0.0, wc_dh = 0.0, rs = 0.0, rs_dh = 0.0, dwdh
-    scheme_density_init(x, i)
-    for jj in range(cand.size):
-        j = cand.data[jj]
-        if j == i:
+    cdef DensityAcc acc
+    scheme_density_init(x, i, &acc)
+    for cl in range(cand.size):
+        other = &t.nodes[cand.data[cl]]
+        if point_box_distance2(t, &c.x[3 * i], other) >= H2:
             continue
-        r2 = pair_separation(c, i, j, dx)
-        if r2 >= H2:
-            continue
-        r = sqrt(r2)
-        ui = r * hinv
-        kernel_deval(&x.k, ui, &wi, &wi_du)
-        dwdh = d * wi + ui * wi_du
-        wc += wi
-        wc_dh -= dwdh
-        rs += c.m[j] * wi
-        rs_dh -= c.m[j] * dwdh
-        scheme_density_pair(x, i, j, r, dx, wi, wi_du)
+        for j in range(other.start, other.start + other.count):
+            if j == i:
+                continue
+            r2 = pair_separation(c, i, j, dx)
+            if r2 >= H2:
+                continue
+            r = sqrt(r2)
+            ui = r * hinv
+            kernel_deval(&x.k, ui, &wi, &wi_du)
+            dwdh = d * wi + ui * wi_du
+            wc += wi
+            wc_dh -= dwdh
+            rs += c.m[j] * wi
+            rs_dh -= c.m[j] * dwdh
+            scheme_density_pair(x, i, j, r, dx, wi, wi_du, &acc)
 
     cdef bint no_ngb = wc < 1e-5 * x.k.w_root
     cdef double h_new, f, fp, hd_inv, h
@@ -137,7 +145,7 @@ cdef inline int density_update_particle(Ctx* x, int i, const IntBuffer* cand,
         if x.cp.mass_weighted_ngb:
             c.wcount[i] = c.rho[i] / c.m[i]
             c.wcount_dh[i] = c.rho_dh[i] / c.m[i]
-        scheme_end_density(x, i)
+        scheme_end_density(x, i, &acc)
         N = c.wcount[i] * pow_dim(h_old, d)
         f = N - eta_d
         fp = (c.wcount_dh[i] * h_old + d * c.wcount[i]) * pow_dim(h_old, d) * hinv
@@ -185,7 +193,7 @@ cdef int density_pass(Ctx* x, const TreeData* t, const int* leaves, int n_leaves
         for li in prange(n_leaves, schedule="dynamic", chunksize=4):
             if cand == NULL:
                 continue
-            leaf = &t.nodes[t.leaves[leaves[li]]]
+            leaf = &t.nodes[t.groups[leaves[li]]]
             reach = 0.0
             for i in range(leaf.start, leaf.start + leaf.count):
                 if pending[i]:
@@ -196,7 +204,7 @@ cdef int density_pass(Ctx* x, const TreeData* t, const int* leaves, int n_leaves
                 failed[0] = 1
                 continue
             for i in range(leaf.start, leaf.start + leaf.count):
-                if pending[i] and density_update_particle(x, i, cand, left, right):
+                if pending[i] and density_update_particle(x, t, i, cand, left, right):
                     pending[i] = 0
         if cand != NULL:
             buffer_free(cand)
@@ -223,7 +231,7 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
         todo = np.flatnonzero(pending_arr)
         if todo.size == 0:
             break
-        leaves = active_leaves(tree, todo)
+        leaves = active_groups(tree, todo)
         with nogil:
             if density_pass(x, &tree.data, &leaves[0], leaves.shape[0], &pending[0],
                             &left[0], &right[0]) != 0:
@@ -246,11 +254,34 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
 # ------------------------------------------------------------------------------------------------
 # Force loop: neighbours with r < max(H_i, H_j), accumulating into active i only
 
+cdef inline void force_particle(Ctx* x, const TreeData* t, int i, const IntBuffer* cand) noexcept nogil:
+    """Force sums of active i over every j with r < max(H_i, H_j)."""
+    cdef ForceAcc acc          # on this thread's stack
+    cdef int cl, j
+    cdef double r2, Hj, reach_i, dx[3]
+    cdef double Hi = support(x, i)
+    cdef const TreeNode* other
+    scheme_force_begin(x, i, &acc)
+    for cl in range(cand.size):
+        other = &t.nodes[cand.data[cl]]
+        reach_i = fmax(Hi, other.hmax)
+        if point_box_distance2(t, &x.c.x[3 * i], other) >= reach_i * reach_i:
+            continue
+        for j in range(other.start, other.start + other.count):
+            if j == i:
+                continue
+            r2 = pair_separation(&x.c, i, j, dx)
+            Hj = support(x, j)
+            if r2 < Hi * Hi or r2 < Hj * Hj:
+                scheme_force_pair(x, i, j, sqrt(r2), dx, &acc)
+    scheme_end_force(x, i, &acc)
+
+
 cdef int force_pass(Ctx* x, const TreeData* t, const int* leaves, int n_leaves,
                     const unsigned char* active) noexcept nogil:
-    cdef int li, i, jj, j
+    cdef int li, i
     cdef int failed[1]
-    cdef double reach, r2, Hi, Hj, dx[3]
+    cdef double reach
     cdef const TreeNode* leaf
     cdef IntBuffer* cand       # one per thread: assigned inside the parallel block, so private
     failed[0] = 0
@@ -261,7 +292,7 @@ cdef int force_pass(Ctx* x, const TreeData* t, const int* leaves, int n_leaves,
         for li in prange(n_leaves, schedule="dynamic", chunksize=4):
             if cand == NULL:
                 continue
-            leaf = &t.nodes[t.leaves[leaves[li]]]
+            leaf = &t.nodes[t.groups[leaves[li]]]
             reach = 0.0
             for i in range(leaf.start, leaf.start + leaf.count):
                 if active[i]:
@@ -270,28 +301,18 @@ cdef int force_pass(Ctx* x, const TreeData* t, const int* leaves, int n_leaves,
                 failed[0] = 1
                 continue
             for i in range(leaf.start, leaf.start + leaf.count):
-                if not active[i]:
-                    continue
-                Hi = support(x, i)
-                for jj in range(cand.size):
-                    j = cand.data[jj]
-                    if j == i:
-                        continue
-                    r2 = pair_separation(&x.c, i, j, dx)
-                    Hj = support(x, j)
-                    if r2 < Hi * Hi or r2 < Hj * Hj:
-                        scheme_force_pair(x, i, j, sqrt(r2), dx)
-                scheme_end_force(x, i)
+                if active[i]:
+                    force_particle(x, t, i, cand)
         if cand != NULL:
             buffer_free(cand)
             free(cand)
     return -failed[0]
 
 
-cdef object active_leaves(Tree tree, active):
-    """Sorted leaf numbers holding at least one of the given particles."""
-    leaf_of = np.asarray(<int[:tree.data.n]> tree.data.leaf_of)
-    return np.unique(leaf_of[active]).astype(np.int32)
+cdef object active_groups(Tree tree, active):
+    """Sorted query-group numbers holding at least one of the given particles."""
+    group_of = np.asarray(<int[:tree.data.n]> tree.data.group_of)
+    return np.unique(group_of[active]).astype(np.int32)
 
 
 def refit(SchemeState state, Tree tree):
@@ -307,7 +328,7 @@ def force(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
     flags = np.zeros(n, dtype=np.uint8)
     flags[active] = 1
     cdef unsigned char[::1] fl = flags
-    cdef int[::1] leaves = active_leaves(tree, active)
+    cdef int[::1] leaves = active_groups(tree, active)
     if leaves.shape[0] == 0:
         return
     refit(state, tree)
