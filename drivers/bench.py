@@ -1,0 +1,113 @@
+"""`sph bench`: particle-updates per second on the 3D Sod, the time per step by loop, and the
+neighbour search against scipy's cKDTree on the same points and radii.
+
+Figures are medians over the timed steps; every configuration runs in this one process, one
+after another, so ratios (2 threads / 1 thread, ours / cKDTree) are measured side by side.
+"""
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+import tempfile
+
+import numpy as np
+
+from sphcore.config import load_scene
+from sphcore.openmp import has_openmp, set_num_threads
+from sphcore.problems import get_problem
+from sphcore.scheme import get_scheme
+from sphcore.simulation import Simulation
+
+SCENE = Path(__file__).resolve().parent.parent / "configs" / "sod_shock_3d.yml"
+
+
+def _sod(scheme: str, resolution: int, out: Path) -> Simulation:
+    scene = load_scene(str(SCENE), [f"InitialConditions:resolution={resolution}"], scheme,
+                       scheme_lookup=get_scheme, problem_lookup=get_problem)
+    return Simulation(scene, out, overwrite=True, progress=False)
+
+
+def time_steps(sim: Simulation, steps: int) -> dict:
+    """Median wall time per step and per loop over `steps` global steps after start-up."""
+    sim.initialise()
+    per_step, parts = [], {k: [] for k in sim.timers}
+    for _ in range(steps):
+        before = dict(sim.timers)
+        t0 = time.perf_counter()
+        sim.advance()
+        per_step.append(time.perf_counter() - t0)
+        for k in parts:
+            parts[k].append(sim.timers[k] - before[k])
+    step = statistics.median(per_step)
+    return {"n": sim.particles.n, "step": step, "updates_per_s": sim.particles.n / step,
+            **{k: statistics.median(v) for k, v in parts.items()}}
+
+
+def neighbour_search(sim: Simulation, repeats: int = 3) -> dict:
+    """Gather neighbour lists (r < H_i) of the current particles: ours vs cKDTree, medians [s]."""
+    from scipy.spatial import cKDTree
+
+    p = sim.particles
+    H = sim.kernel.gamma * p.h
+    ours, theirs = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        offsets, _ = sim.tree.neighbour_lists(p.x, H, False)
+        ours.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        kd = cKDTree(p.x, boxsize=p.box_size)
+        lists = kd.query_ball_point(p.x, H, workers=-1, return_sorted=False)
+        theirs.append(time.perf_counter() - t0)
+    pairs_ours = int(offsets[-1])
+    pairs_kd = sum(len(l) for l in lists) - p.n      # cKDTree includes each point itself (r = 0 < H)
+    return {"ours": statistics.median(ours), "ckdtree": statistics.median(theirs),
+            "pairs_ours": pairs_ours, "pairs_ckdtree": pairs_kd}
+
+
+def bench_command(args) -> int:
+    schemes = [s for s in args.schemes.split(",") if s]
+    resolutions = [int(r) for r in args.resolutions.split(",") if r]
+    threads = [int(t) for t in args.threads.split(",") if t] if has_openmp() else [1]
+    lines = ["# sph bench", "",
+             f"3D Sod (BCC lattices, {SCENE.name}), global steps, median of {args.steps} steps after start-up.", "",
+             "| scheme | resolution | particles | threads | step [s] | updates/s | tree [s] | density [s] | gradient [s] | force [s] | other [s] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    print("\n".join(lines), flush=True)
+    results = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for scheme in schemes:
+            for res in resolutions:
+                for nt in threads:
+                    set_num_threads(nt)
+                    r = time_steps(_sod(scheme, res, Path(tmp)), args.steps)
+                    results[(scheme, res, nt)] = r
+                    line = (f"| {scheme} | {res} | {r['n']} | {nt} | {r['step']:.3f} | {r['updates_per_s']:.3g} | "
+                            f"{r['tree']:.3f} | {r['density']:.3f} | {r['gradient']:.3f} | {r['force']:.3f} | {r['other']:.3f} |")
+                    lines.append(line)
+                    print(line, flush=True)
+        extra = ["", "Parallel speed-up (same run, 2 threads / 1 thread):", ""]
+        for (scheme, res, nt), r in results.items():
+            base = results.get((scheme, res, 1))
+            if nt > 1 and base:
+                extra.append(f"- {scheme} resolution {res}: {nt} threads {base['step'] / r['step']:.2f}x")
+        cost = {}
+        for (scheme, res, nt), r in results.items():
+            if nt == 1:
+                cost.setdefault(scheme, []).append((r["n"], r["step"] / r["n"]))
+        extra += ["", "Cost per particle-update on one thread (relative to the smallest size):", ""]
+        for scheme, rows in cost.items():
+            rows.sort()
+            extra.append(f"- {scheme}: " + ", ".join(f"N={n}: {c / rows[0][1]:.2f}" for n, c in rows))
+        set_num_threads(max(threads))
+        sim = _sod(schemes[0], max(resolutions), Path(tmp))
+        sim.initialise()
+        ns = neighbour_search(sim)
+        extra += ["", f"Neighbour search, gather lists r < H_i, {sim.particles.n} particles, {max(threads)} thread(s), "
+                      f"median of 3: ours {ns['ours']:.3f} s ({ns['pairs_ours']} pairs, tree built separately), "
+                      f"cKDTree build + query_ball_point {ns['ckdtree']:.3f} s ({ns['pairs_ckdtree']} pairs): "
+                      f"ours {ns['ckdtree'] / ns['ours']:.2f}x faster"]
+    print("\n".join(extra))
+    if args.output:
+        Path(args.output).write_text("\n".join(lines + extra) + "\n")
+    return 0

@@ -1,0 +1,73 @@
+"""The `sph` command: run, schemes, plot, bench."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _add_scene_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scene", help="YAML scene file (SWIFT parameter-file sections)")
+    p.add_argument("--scheme", help="hydro scheme (overrides Scheme:name); see `sph schemes`")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION:key=value",
+                   help="override one value of the scene (repeatable)")
+    p.add_argument("-P", dest="swift_overrides", action="append", default=[], metavar="SECTION:key:value",
+                   help="SWIFT-style override (repeatable)")
+    p.add_argument("--threads", type=int, help="OpenMP threads (default: all cores)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="sph", description="Smoothed particle hydrodynamics for astrophysics.")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a scene")
+    _add_scene_options(run)
+    run.add_argument("--output-dir", help="folder for snapshots, statistics.txt and timesteps.txt "
+                                          "(default: output/<scene name>)")
+    run.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--max-steps", type=int, help="stop after this many steps")
+
+    sub.add_parser("schemes", help="list the registered hydro schemes and their parameters")
+
+    plot = sub.add_parser("plot", help="plot a snapshot against the problem's exact solution")
+    plot.add_argument("snapshot")
+    plot.add_argument("-o", "--output", help="PNG path (default: the snapshot's name with .png)")
+    plot.add_argument("--problem", help="problem name when the snapshot does not record its generator")
+
+    bench = sub.add_parser("bench", help="measure particle-updates per second and the neighbour search")
+    bench.add_argument("--schemes", default="traditional", help="comma-separated scheme names")
+    bench.add_argument("--resolutions", default="32,64", help="3D Sod resolutions (particles per tile side)")
+    bench.add_argument("--threads", default="1,2", help="comma-separated thread counts")
+    bench.add_argument("--steps", type=int, default=5, help="timed steps per configuration")
+    bench.add_argument("--output", help="also write the report (Markdown) to this file")
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    from sphcore.errors import USER_ERRORS
+
+    try:
+        if args.command == "run":
+            from drivers.run import run_command
+            return run_command(args)
+        if args.command == "schemes":
+            from drivers.run import schemes_command
+            return schemes_command()
+        if args.command == "plot":
+            from drivers.plot import plot_command
+            return plot_command(args)
+        if args.command == "bench":
+            from drivers.bench import bench_command
+            return bench_command(args)
+    except USER_ERRORS as exc:
+        print(f"sph: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("sph: interrupted", file=sys.stderr)
+        return 130
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

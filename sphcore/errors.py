@@ -1,0 +1,11 @@
+"""The errors a user can cause (bad scene, bad ICs, impossible run): reported in one line, no traceback."""
+from .config import ConfigError
+from .initial_conditions import InitialConditionsError
+from .kernels import KernelError
+from .problems import ProblemParameterError, UnknownProblemError
+from .scheme import UnknownSchemeError
+from .simulation import RunError
+
+USER_ERRORS = (ConfigError, InitialConditionsError, KernelError, ProblemParameterError,
+               UnknownProblemError, UnknownSchemeError, RunError, FileExistsError, FileNotFoundError,
+               FloatingPointError)
