@@ -255,6 +255,8 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
         _positive("dt_min", "smallest allowed time-step (internal units)"),
         _positive("dt_max", "largest allowed time-step (internal units)"),
         ParamSpec("global_timestep", bool, False, "all particles on the smallest step (testing)"),
+        ParamSpec("time_step_limiter", bool, True,
+                  "keep neighbours within 2 time-bins and wake up inactive ones (SWIFT --limiter)"),
     ), ignored=frozenset({"max_dt_RMS_factor"})),
     Section("Snapshots", (
         ParamSpec("basename", str, REQUIRED, "common part of the snapshot file names"),

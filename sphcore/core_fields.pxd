@@ -20,6 +20,7 @@ ctypedef struct CoreFields:
     double* wcount_dh    # dn/dh
     double* rho_dh       # drho/dh
     signed char* time_bin
+    signed char* min_ngb_bin  # smallest bin > 0 among force neighbours (time-step limiter)
     double box[3]
     double half_box[3]
     int periodic[3]

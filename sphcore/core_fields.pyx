@@ -36,8 +36,8 @@ cdef int fill_core_fields(CoreFields* c, object particles, double gamma) except 
     c.wcount = field_ptr(particles, "n", 1)
     c.wcount_dh = field_ptr(particles, "dn_dh", 1)
     c.rho_dh = field_ptr(particles, "drho_dh", 1)
-    tb = particles["time_bin"]
-    c.time_bin = <signed char*> cnp.PyArray_DATA(tb)
+    c.time_bin = <signed char*> cnp.PyArray_DATA(particles["time_bin"])
+    c.min_ngb_bin = <signed char*> cnp.PyArray_DATA(particles["min_ngb_bin"])
     for k in range(3):
         c.box[k] = particles.box_size[k]
         c.half_box[k] = 0.5 * particles.box_size[k]

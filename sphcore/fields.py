@@ -86,5 +86,6 @@ CORE_FIELDS = (
     FieldSpec("drho_dh", units={"M": 1, "L": -4}, description="h-derivatives of the mass densities"),
     FieldSpec("ids", dtype="i8", snapshot_name="ParticleIDs",
               description="Unique IDs of the particles"),
-    FieldSpec("time_bin", dtype="i1", description="Time-step bins of the particles"),
+    FieldSpec("time_bin", dtype="i1", snapshot_name="TimeBins", description="Time-step bins of the particles"),
+    FieldSpec("min_ngb_bin", dtype="i1", description="Smallest time-bin among the force-loop neighbours"),
 )

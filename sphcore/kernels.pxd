@@ -26,12 +26,23 @@ cdef inline void kernel_deval(const Kernel* k, double u, double* w, double* dw_d
     if ind > k.n_branches:
         ind = k.n_branches
     cdef const double* c = &k.coeffs[ind * (k.degree + 1)]
-    cdef double wq = c[0]
-    cdef double dwq = 0.0
+    cdef double wq, dwq
     cdef int p
-    for p in range(1, k.degree + 1):
-        dwq = dwq * q + wq
-        wq = wq * q + c[p]
+    if k.degree == 4:            # quartic spline, Wendland C2 in 1D: unrolled
+        wq = (((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]
+        dwq = ((4.0 * c[0] * q + 3.0 * c[1]) * q + 2.0 * c[2]) * q + c[3]
+    elif k.degree == 5:          # quintic spline, Wendland C2
+        wq = ((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]
+        dwq = (((5.0 * c[0] * q + 4.0 * c[1]) * q + 3.0 * c[2]) * q + 2.0 * c[3]) * q + c[4]
+    elif k.degree == 3:          # cubic spline
+        wq = ((c[0] * q + c[1]) * q + c[2]) * q + c[3]
+        dwq = (3.0 * c[0] * q + 2.0 * c[1]) * q + c[2]
+    else:
+        wq = c[0]
+        dwq = 0.0
+        for p in range(1, k.degree + 1):
+            dwq = dwq * q + wq
+            wq = wq * q + c[p]
     if wq < 0.0:
         wq = 0.0
     if dwq > 0.0:

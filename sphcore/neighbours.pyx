@@ -311,3 +311,43 @@ cdef void _group_pairs(const TreeData* t, int li, double[:, ::1] x, double[::1] 
                         indices[pos] = j
                         pos += 1
     buffer_free(&buf)
+
+
+def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] bins,
+                  int[::1] starting, int max_delta=2):
+    """Time-step limiter wake-up marks (time_integration.md section 4.1).
+
+    For every particle i in `starting` (those beginning a step now, with their new bins) and each
+    gather neighbour j (r_ij < H_i) with bins[j] > bins[i] + max_delta, mark j with min(bins[i]).
+    Returns an int8 array: the smallest marking bin per particle, or 127 where unmarked.
+    Serial (marks are scattered to neighbours); its cost is proportional to len(starting).
+    """
+    cdef int n = tree.data.n
+    marks_arr = np.full(n, 127, dtype=np.int8)
+    cdef signed char[::1] marks = marks_arr
+    cdef const TreeData* t = &tree.data
+    cdef const TreeNode* other
+    cdef IntBuffer buf
+    cdef int kk, i, j, c, k
+    cdef double dx, r2
+    if starting.shape[0] == 0:
+        return marks_arr
+    if buffer_init(&buf, 256) != 0:
+        raise MemoryError("limiter: out of memory")
+    with nogil:
+        for kk in range(starting.shape[0]):
+            i = starting[kk]
+            collect_candidates(t, &x[i, 0], &x[i, 0], H[i], False, &buf)
+            for c in range(buf.size):
+                other = &t.nodes[buf.data[c]]
+                for j in range(other.start, other.start + other.count):
+                    if j == i or bins[j] <= bins[i] + max_delta:
+                        continue
+                    r2 = 0.0
+                    for k in range(3):
+                        dx = nearest_image(x[i, k] - x[j, k], t.box[k], t.half_box[k], t.periodic[k])
+                        r2 = r2 + dx * dx
+                    if r2 < H[i] * H[i] and bins[i] < marks[j]:
+                        marks[j] = bins[i]
+    buffer_free(&buf)
+    return marks_arr

@@ -10,7 +10,7 @@ from __future__ import annotations
 import difflib
 import importlib
 import pkgutil
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib.metadata import entry_points
 
 from .config import ParamSpec
@@ -35,6 +35,9 @@ class Scheme:
     parameters   its ``SPH:`` parameters, SWIFT names and defaults
     loops        which neighbour loops it runs, in order, from LOOPS
     description  one line for ``sph schemes``
+    thermodynamic_variable  "u" (energy) or "A" (entropy), for output metadata
+    extra_init_density      rerun the density loop once after convert_quantities at start-up
+                            (pressure-entropy: the weights A^(1/gamma) are only known then)
     """
 
     name: str
@@ -44,7 +47,7 @@ class Scheme:
     loops: tuple[str, ...] = ("density", "force")
     description: str = ""
     thermodynamic_variable: str = "u"
-    extra: dict = field(default_factory=dict)
+    extra_init_density: bool = False
 
     def __post_init__(self):
         bad = [l for l in self.loops if l not in LOOPS]

@@ -1,8 +1,9 @@
 """One run of a scene: set-up from the validated configuration, the KDK loop, outputs.
 
-Time integration follows spec/time_integration.md with power-of-two bins on the integer time-line.
-This release integrates with a global step (every particle on the smallest bin); the step is built
-from per-particle bins so that individual time-steps slot in.
+Time integration follows spec/time_integration.md: KDK leapfrog with individual time-steps on
+power-of-two bins of the integer time-line; only particles whose step ends now run the loops, the
+others are drifted. The time-step limiter keeps neighbours within two bins and wakes up inactive
+particles (section 4). `TimeIntegration:global_timestep` puts every particle on the smallest bin.
 """
 from __future__ import annotations
 
@@ -20,7 +21,8 @@ from .particles import ParticleSet
 from .run_files import StatisticsFile, TimestepsFile, compute_statistics
 from .scheme import get_scheme
 from .snapshot import snapshot_name, write_snapshot
-from .timeline import MAX_NR_TIMESTEPS, TimeLine, dti_of_bin
+from .neighbours import limiter_marks
+from .timeline import MAX_NR_TIMESTEPS, TimeLine, dti_of_bin, max_active_bin
 from .units import UnitSystem
 
 #: Steps between Morton re-sorts of the particles; the tree is refitted on the other steps.
@@ -113,9 +115,10 @@ class Simulation:
         self.updates = 0
         self.step = 0
         self.ti_current = 0
-        self.time_bin = 0
         self.t_drifted = self.timeline.time_begin
         self.all_active = np.arange(p.n, dtype=np.int32)
+        self.global_timestep = ti["global_timestep"]
+        self.limiter = ti["time_step_limiter"] and not self.global_timestep
 
     # -- outputs ---------------------------------------------------------------------------------
     def hydro_scheme_attributes(self) -> dict:
@@ -167,13 +170,73 @@ class Simulation:
             self.hydro.drift(dt)
             self.t_drifted = t
 
-    def _new_time_bin(self, active) -> int:
+    def _kick(self, idx, ticks):
+        """Kick particles idx over `ticks` integer ticks each (an int or an array)."""
+        dt = np.empty(idx.shape)
+        dt[:] = np.asarray(ticks, dtype=np.float64) * self.timeline.time_base
+        self.hydro.kick(idx, dt)
+
+    def _new_bins(self, active) -> np.ndarray:
+        """Bins of the active particles' next steps (time_integration.md section 3)."""
+        p = self.particles
         dt = self.hydro.timesteps(active)
-        bins = self.timeline.bins_from_dt(dt, self.particles.ids[active])
-        new_bin = int(bins.min())
-        if new_bin < 1:
-            raise RunError(f"time-step {dt.min():.3e} is shorter than 4 ticks of the time-line")
-        return self.timeline.limit_new_bin(new_bin, self.time_bin, self.ti_current)
+        bins = self.timeline.bins_from_dt(dt, p.ids[active])
+        if np.any(bins < 1):
+            k = np.flatnonzero(bins < 1)[:5]
+            raise RunError(f"time-step {dt[k].tolist()} of particles {p.ids[active][k].tolist()} is shorter "
+                           f"than 4 ticks of the time-line")
+        old = p.time_bin[active].astype(np.int64)
+        if self.global_timestep:
+            bins[:] = bins.min()
+        elif self.limiter:
+            bins = np.minimum(bins, p.min_ngb_bin[active].astype(np.int64) + 2)
+        had_step = old > 0
+        bins = np.where(had_step, np.minimum(bins, old + 1), bins)
+        longer = had_step & (bins > old)
+        misaligned = longer & ((MAX_NR_TIMESTEPS - self.ti_current) % dti_of_bin(bins) != 0)
+        return np.where(misaligned, old, bins)
+
+    def _apply_limiter(self, active) -> np.ndarray:
+        """Wake up neighbours more than 2 bins above a particle starting a step now (section 4.2).
+        Returns the inactive particles whose new step starts now (they join kick1)."""
+        p = self.particles
+        marks = limiter_marks(self.tree, p.x, self.kernel.gamma * p.h, p.time_bin, active)
+        marked = np.flatnonzero(marks < 127).astype(np.int32)
+        if marked.size == 0:
+            return marked
+        target = marks[marked].astype(np.int64) + 2
+        is_active = np.zeros(p.n, dtype=bool)
+        is_active[active] = True
+        act_m = marked[is_active[marked]]
+        p.time_bin[act_m] = np.minimum(p.time_bin[act_m], target[is_active[marked]])
+        ina = marked[~is_active[marked]]
+        b_new = target[~is_active[marked]]
+        keep = b_new < p.time_bin[ina]
+        ina, b_new = ina[keep], b_new[keep]
+        if ina.size == 0:
+            return ina
+        D_old = dti_of_bin(p.time_bin[ina])
+        ti_beg_old = (self.ti_current // D_old) * D_old
+        D_new = dti_of_bin(b_new)
+        ti_beg_new = ti_beg_old + ((self.ti_current - ti_beg_old) // D_new) * D_new
+        self._kick(ina, -D_old // 2)                       # undo kick1
+        self._kick(ina, ti_beg_new - ti_beg_old)           # full kick to the new step start
+        p.time_bin[ina] = b_new
+        later = ti_beg_new != self.ti_current
+        self._kick(ina[later], D_new[later] // 2)          # kick1 of a step that started earlier
+        self.limited += int(ina.size)
+        return ina[~later]
+
+    def _start_steps(self, active):
+        """New bins, limiter, then kick1 of every particle whose step starts now."""
+        p = self.particles
+        p.time_bin[active] = self._new_bins(active)
+        starting = active
+        if self.limiter:
+            woken = self._apply_limiter(active)
+            if woken.size:
+                starting = np.concatenate([active, woken]).astype(np.int32)
+        self._kick(starting, dti_of_bin(p.time_bin[starting]) // 2)
 
     def _check_finite(self):
         p = self.particles
@@ -188,43 +251,48 @@ class Simulation:
         p = self.particles
         p.v_full[:] = p.v
         p.time_bin[:] = 0
+        self.limited = 0
         self._sort_and_build_tree()
         active = self.all_active
         t0 = wallclock.perf_counter()
         self.hydro.density(self.tree, active)
         self.hydro.convert_quantities()
+        if self.scheme.extra_init_density:
+            self.hydro.density(self.tree, active)
         self.timers["density"] += wallclock.perf_counter() - t0
         self._hydro_loops(active)
         self.updates = 0
-        self.time_bin = self._new_time_bin(active)
-        p.time_bin[:] = self.time_bin
-        self.hydro.kick(active, 0.5 * dti_of_bin(self.time_bin) * self.timeline.time_base)
+        self._start_steps(active)
+
+    def next_step_end(self) -> int:
+        """ti_end_min: the earliest end of any particle's current step."""
+        dti = dti_of_bin(self.particles.time_bin)
+        return int(((self.ti_current // dti + 1) * dti).min())
 
     def advance(self):
-        """One global step: drift, loops, kick2, time-step, kick1. Returns (dt, updates)."""
+        """One step to the next step end: drift all, loops and kick2 of the active particles,
+        their new time-steps, the limiter, kick1. Returns (dt, number of active particles)."""
         p = self.particles
         tl = self.timeline
-        active = self.all_active
-        dti = int(dti_of_bin(self.time_bin))
-        ti_next = self.ti_current + dti
-        half_dt = 0.5 * dti * tl.time_base
+        ti_next = self.next_step_end()
         self._drift_to(tl.time(ti_next))
         if self.steps_since_rebuild >= REBUILD_EVERY:
             self._sort_and_build_tree()
         self.steps_since_rebuild += 1
+        dti = dti_of_bin(p.time_bin)
+        active = np.flatnonzero(ti_next % dti == 0).astype(np.int32)
         self._hydro_loops(active)
         t0 = wallclock.perf_counter()
-        self.hydro.kick(active, half_dt)
+        self._kick(active, dti[active] // 2)
         self.hydro.reset_predicted(active)
+        dt = (ti_next - self.ti_current) * tl.time_base
         self.ti_current = ti_next
         self.step += 1
         self._check_finite()
         if self.ti_current < MAX_NR_TIMESTEPS:
-            self.time_bin = self._new_time_bin(active)
-            p.time_bin[:] = self.time_bin
-            self.hydro.kick(active, 0.5 * dti_of_bin(self.time_bin) * tl.time_base)
+            self._start_steps(active)
         self.timers["other"] += wallclock.perf_counter() - t0
-        return dti * tl.time_base, len(active)
+        return dt, len(active)
 
     def run(self, max_steps: int | None = None) -> dict:
         """Run to TimeIntegration:time_end (or max_steps) writing every output; returns a summary."""
@@ -252,14 +320,15 @@ class Simulation:
             while stat_times and stat_times[0] <= t_now:
                 stats_file.write(self.step, stat_times.pop(0), compute_statistics(self.particles))
             while self.ti_current < MAX_NR_TIMESTEPS and (max_steps is None or self.step < max_steps):
-                t_next = tl.time(self.ti_current + int(dti_of_bin(self.time_bin)))
+                t_next = tl.time(self.next_step_end())
                 while out_times and out_times[0] < t_next - 1e-12 * abs(t_next):
                     self._drift_to(out_times[0])
                     written.append(self.write_snapshot(len(written), out_times.pop(0)))
                 t_step = wallclock.perf_counter()
                 dt, n_upd = self.advance()
                 t_now = tl.time(self.ti_current)
-                steps_file.write(self.step, t_now, dt, self.time_bin, self.time_bin, n_upd,
+                bins = self.particles.time_bin
+                steps_file.write(self.step, t_now, dt, int(bins.min()), int(bins.max()), n_upd,
                                  1e3 * (wallclock.perf_counter() - t_step))
                 while stat_times and stat_times[0] <= t_now * (1 + 1e-12):
                     stat_times.pop(0)
@@ -273,7 +342,8 @@ class Simulation:
         return {"steps": self.step, "updates": self.updates, "wall_time": wall,
                 "updates_per_second": self.updates / wall if wall > 0 else 0.0,
                 "snapshots": [str(s) for s in written], "timers": dict(self.timers),
-                "n_particles": self.particles.n, "time": tl.time(self.ti_current)}
+                "n_particles": self.particles.n, "time": tl.time(self.ti_current),
+                "limited": self.limited}
 
 
 def _schedule(first: float, delta: float, t_begin: float, t_end: float) -> list:

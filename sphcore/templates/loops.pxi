@@ -40,6 +40,8 @@ cnp.import_array()
 cdef extern from "float.h":
     double FLT_MIN
 
+cdef signed char MIN_NGB_BIN_UNSET = 57      # N_BINS + 1: no neighbour with a step
+
 
 cdef class SchemeState:
     """Compiled state of one scheme bound to one particle set: C views of its fields and params."""
@@ -261,6 +263,7 @@ cdef inline void force_particle(Ctx* x, const TreeData* t, int i, const IntBuffe
     cdef double r2, Hj, reach_i, dx[3]
     cdef double Hi = support(x, i)
     cdef const TreeNode* other
+    cdef signed char min_bin = MIN_NGB_BIN_UNSET, b
     scheme_force_begin(x, i, &acc)
     for cl in range(cand.size):
         other = &t.nodes[cand.data[cl]]
@@ -274,7 +277,11 @@ cdef inline void force_particle(Ctx* x, const TreeData* t, int i, const IntBuffe
             Hj = support(x, j)
             if r2 < Hi * Hi or r2 < Hj * Hj:
                 scheme_force_pair(x, i, j, sqrt(r2), dx, &acc)
+                b = x.c.time_bin[j]
+                if 0 < b < min_bin:
+                    min_bin = b
     scheme_end_force(x, i, &acc)
+    x.c.min_ngb_bin[i] = min_bin
 
 
 cdef int force_pass(Ctx* x, const TreeData* t, const int* leaves, int n_leaves,
@@ -355,18 +362,22 @@ def drift(SchemeState state, double dt):
     state.particles.wrap_positions()
 
 
-def kick(SchemeState state, cnp.ndarray[int, ndim=1] active, double dt):
-    """Kick the active particles by dt: v_full += a dt and the scheme's kick of its variable."""
+def kick(SchemeState state, cnp.ndarray[int, ndim=1] active, cnp.ndarray[double, ndim=1] dt):
+    """Kick particle active[k] by dt[k] (may be negative: the limiter undoes kicks):
+    v_full += a dt and the scheme's kick of its thermodynamic variable."""
     cdef Ctx* x = &state.x
     cdef CoreFields* c = &x.c
     cdef int[::1] act = active
+    cdef double[::1] dtv = dt
     cdef int n_act = act.shape[0], kk, i, k
+    if dt.shape[0] != n_act:
+        raise ValueError("kick: one time-step per particle")
     with nogil:
         for kk in prange(n_act, schedule="static"):
             i = act[kk]
             for k in range(3):
-                c.v_full[3 * i + k] += c.a[3 * i + k] * dt
-            scheme_kick_extra(x, i, dt)
+                c.v_full[3 * i + k] += c.a[3 * i + k] * dtv[kk]
+            scheme_kick_extra(x, i, dtv[kk])
 
 
 def reset_predicted(SchemeState state, cnp.ndarray[int, ndim=1] active):

@@ -136,7 +136,7 @@ def test_read_snapshot_fields_by_swift_name(tmp_path):
     write(path, p)
     fields = read_snapshot(path)["fields"]
     assert set(fields) == {"Coordinates", "Velocities", "Masses", "SmoothingLengths", "InternalEnergies",
-                           "Densities", "Pressures", "ParticleIDs"}
+                           "Densities", "Pressures", "ParticleIDs", "TimeBins"}
     np.testing.assert_array_equal(fields["SmoothingLengths"], p.h)
 
 
