@@ -109,6 +109,15 @@ class BoundScheme:
     def convert_quantities(self):
         self._mod.convert_quantities(self._state)
 
+    def feedback_reset(self, indices, u_new):
+        """Inject energy: set the specific internal energy of particles `indices` to `u_new` with the
+        scheme's feedback reset (switches, pressure, signal velocity)."""
+        reset = getattr(self._mod, "feedback_reset", None)
+        if reset is None:
+            raise NotImplementedError(f"scheme {self.name!r} has no feedback_reset")
+        for i, u in zip(indices, u_new):
+            reset(self._state, int(i), float(u))
+
     def refit(self, tree):
         self._mod.refit(self._state, tree)
 

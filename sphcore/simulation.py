@@ -22,7 +22,7 @@ from .run_files import StatisticsFile, TimestepsFile, compute_statistics
 from .scheme import get_scheme
 from .snapshot import snapshot_name, write_snapshot
 from .neighbours import limiter_marks
-from .timeline import MAX_NR_TIMESTEPS, TimeLine, dti_of_bin, max_active_bin
+from .timeline import MAX_NR_TIMESTEPS, TimeLine, constrain_bins, dti_of_bin, max_active_bin
 from .units import UnitSystem
 
 #: Steps between Morton re-sorts of the particles; the tree is refitted on the other steps.
@@ -118,6 +118,7 @@ class Simulation:
         self.t_drifted = self.timeline.time_begin
         self.all_active = np.arange(p.n, dtype=np.int32)
         self.global_timestep = ti["global_timestep"]
+        self._feedback = []
         self.limiter = ti["time_step_limiter"] and not self.global_timestep
 
     # -- outputs ---------------------------------------------------------------------------------
@@ -185,32 +186,25 @@ class Simulation:
             k = np.flatnonzero(bins < 1)[:5]
             raise RunError(f"time-step {dt[k].tolist()} of particles {p.ids[active][k].tolist()} is shorter "
                            f"than 4 ticks of the time-line")
-        old = p.time_bin[active].astype(np.int64)
         if self.global_timestep:
             bins[:] = bins.min()
-        elif self.limiter:
-            bins = np.minimum(bins, p.min_ngb_bin[active].astype(np.int64) + 2)
-        had_step = old > 0
-        bins = np.where(had_step, np.minimum(bins, old + 1), bins)
-        longer = had_step & (bins > old)
-        misaligned = longer & ((MAX_NR_TIMESTEPS - self.ti_current) % dti_of_bin(bins) != 0)
-        return np.where(misaligned, old, bins)
+        cap = p.min_ngb_bin[active] if self.limiter else None
+        return constrain_bins(bins, p.time_bin[active], self.ti_current, cap)
 
-    def _apply_limiter(self, active) -> np.ndarray:
+    def _apply_limiter(self, starting) -> np.ndarray:
         """Wake up neighbours more than 2 bins above a particle starting a step now (section 4.2).
         Returns the inactive particles whose new step starts now (they join kick1)."""
         p = self.particles
-        marks = limiter_marks(self.tree, p.x, self.kernel.gamma * p.h, p.time_bin, active)
+        marks = limiter_marks(self.tree, p.x, self.kernel.gamma * p.h, p.time_bin, starting)
         marked = np.flatnonzero(marks < 127).astype(np.int32)
         if marked.size == 0:
             return marked
         target = marks[marked].astype(np.int64) + 2
-        is_active = np.zeros(p.n, dtype=bool)
-        is_active[active] = True
-        act_m = marked[is_active[marked]]
-        p.time_bin[act_m] = np.minimum(p.time_bin[act_m], target[is_active[marked]])
-        ina = marked[~is_active[marked]]
-        b_new = target[~is_active[marked]]
+        is_starting = np.zeros(p.n, dtype=bool)
+        is_starting[starting] = True
+        now = is_starting[marked]
+        p.time_bin[marked[now]] = np.minimum(p.time_bin[marked[now]], target[now])
+        ina, b_new = marked[~now], target[~now]
         keep = b_new < p.time_bin[ina]
         ina, b_new = ina[keep], b_new[keep]
         if ina.size == 0:
@@ -227,16 +221,62 @@ class Simulation:
         self.limited += int(ina.size)
         return ina[~later]
 
-    def _start_steps(self, active):
-        """New bins, limiter, then kick1 of every particle whose step starts now."""
+    def _synchronise(self, flagged, active) -> np.ndarray:
+        """Cut the steps of inactive particles flagged by feedback short so they end now, with a
+        fresh time-step that starts now (section 4.3). Returns those particles."""
+        p = self.particles
+        is_active = np.zeros(p.n, dtype=bool)
+        is_active[active] = True
+        sync = np.unique(flagged[~is_active[flagged]]).astype(np.int32)
+        if sync.size == 0:
+            return sync
+        D_old = dti_of_bin(p.time_bin[sync])
+        ti_beg_old = (self.ti_current // D_old) * D_old
+        self._kick(sync, -D_old // 2)
+        self._kick(sync, self.ti_current - ti_beg_old)
+        bins = self.timeline.bins_from_dt(self.hydro.timesteps(sync), p.ids[sync])
+        if self.limiter:
+            bins = np.minimum(bins, p.min_ngb_bin[sync].astype(np.int64) + 2)
+        p.time_bin[sync] = np.minimum(bins, max_active_bin(self.ti_current))
+        self.synchronised += int(sync.size)
+        return sync
+
+    def _start_steps(self, active, flagged=None):
+        """New bins, synchronisation, limiter, then kick1 of every particle whose step starts now."""
         p = self.particles
         p.time_bin[active] = self._new_bins(active)
         starting = active
+        if flagged is not None and flagged.size:
+            starting = np.concatenate([active, self._synchronise(flagged, active)]).astype(np.int32)
         if self.limiter:
-            woken = self._apply_limiter(active)
+            woken = self._apply_limiter(starting)
             if woken.size:
-                starting = np.concatenate([active, woken]).astype(np.int32)
+                starting = np.concatenate([starting, woken]).astype(np.int32)
         self._kick(starting, dti_of_bin(p.time_bin[starting]) // 2)
+
+    def heat(self, ids, u_new):
+        """Queue an energy injection (feedback): at the next step's feedback stage the particles with
+        these ids get specific internal energy u_new [internal units] through the scheme's feedback
+        reset, and inactive ones are synchronised onto a fresh short step."""
+        self._feedback.append((np.atleast_1d(np.asarray(ids, dtype=np.int64)),
+                               np.atleast_1d(np.asarray(u_new, dtype=np.float64))))
+
+    def _apply_feedback(self) -> np.ndarray:
+        """Inject the queued energies (step 7 of section 2); returns the heated particles' indices."""
+        if not self._feedback:
+            return np.zeros(0, dtype=np.int32)
+        p = self.particles
+        order = np.argsort(p.ids)
+        heated = []
+        for ids, u_new in self._feedback:
+            pos = np.searchsorted(p.ids, ids, sorter=order)
+            idx = order[np.minimum(pos, p.n - 1)]
+            if np.any(p.ids[idx] != ids):
+                raise RunError(f"feedback: no particle with id(s) {ids[p.ids[idx] != ids][:5].tolist()}")
+            self.hydro.feedback_reset(idx, np.broadcast_to(u_new, idx.shape))
+            heated.append(idx)
+        self._feedback = []
+        return np.concatenate(heated).astype(np.int32)
 
     def _check_finite(self):
         p = self.particles
@@ -252,6 +292,7 @@ class Simulation:
         p.v_full[:] = p.v
         p.time_bin[:] = 0
         self.limited = 0
+        self.synchronised = 0
         self._sort_and_build_tree()
         active = self.all_active
         t0 = wallclock.perf_counter()
@@ -289,8 +330,9 @@ class Simulation:
         self.ti_current = ti_next
         self.step += 1
         self._check_finite()
+        flagged = self._apply_feedback()
         if self.ti_current < MAX_NR_TIMESTEPS:
-            self._start_steps(active)
+            self._start_steps(active, flagged)
         self.timers["other"] += wallclock.perf_counter() - t0
         return dt, len(active)
 
@@ -343,7 +385,7 @@ class Simulation:
                 "updates_per_second": self.updates / wall if wall > 0 else 0.0,
                 "snapshots": [str(s) for s in written], "timers": dict(self.timers),
                 "n_particles": self.particles.n, "time": tl.time(self.ti_current),
-                "limited": self.limited}
+                "limited": self.limited, "synchronised": self.synchronised}
 
 
 def _schedule(first: float, delta: float, t_begin: float, t_end: float) -> list:

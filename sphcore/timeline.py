@@ -60,11 +60,20 @@ class TimeLine:
         dti = np.minimum((dt / self.time_base).astype(np.int64), MAX_NR_TIMESTEPS)
         return bin_of_dti(dti)
 
-    def limit_new_bin(self, new_bin: int, old_bin: int, ti_current: int) -> int:
-        """Growth limit (at most doubling) and alignment of a longer step (section 3, steps 3-5)."""
-        if old_bin <= 0:
-            return new_bin
-        new_bin = min(new_bin, old_bin + 1)
-        if new_bin > old_bin and (MAX_NR_TIMESTEPS - ti_current) % int(dti_of_bin(new_bin)) != 0:
-            return old_bin
-        return new_bin
+
+def constrain_bins(requested, old, ti_end_old: int, ngb_cap=None):
+    """Steps 2-5 of time_integration.md section 3 on arrays of bins.
+
+    requested   bins from the time-step criteria
+    old         bins of the steps that just ended (0: no previous step, as at start-up)
+    ti_end_old  integer time at which those steps ended (the current time for active particles)
+    ngb_cap     smallest neighbour bins (min_ngb_bin) for the neighbour constraint, or None
+    """
+    bins = np.asarray(requested, dtype=np.int64)
+    old = np.asarray(old, dtype=np.int64)
+    if ngb_cap is not None:
+        bins = np.minimum(bins, np.asarray(ngb_cap, dtype=np.int64) + 2)
+    had_step = old > 0
+    bins = np.where(had_step, np.minimum(bins, old + 1), bins)
+    misaligned = had_step & (bins > old) & ((MAX_NR_TIMESTEPS - ti_end_old) % dti_of_bin(bins) != 0)
+    return np.where(misaligned, old, bins)

@@ -200,3 +200,12 @@ cdef inline void scheme_convert_quantities(Ctx* x, int i) noexcept nogil:
 
 
 include "sphcore/templates/loops.pxi"
+
+
+def feedback_reset(SchemeState state, int i, double u_new):
+    """Energy injection into particle i: u = u_full = u_new, then P, c and vsig >= 2c (spec 1.9)."""
+    cdef Ctx* x = &state.x
+    x.c.u[i] = u_new
+    x.s.u_full[i] = u_new
+    set_pressure(x, i)
+    x.c.vsig[i] = fmax(x.c.vsig[i], 2.0 * x.c.c[i])

@@ -118,7 +118,7 @@ def get_problem(name: str):
 
 
 # Imported after the definitions above, which the problem modules import from this package.
-from . import sedov_blast, sod_shock  # noqa: E402
+from . import sedov_blast, sod_shock, square_test  # noqa: E402
 
 #: Problem name -> module.
-PROBLEMS = {module.NAME: module for module in (sod_shock, sedov_blast)}
+PROBLEMS = {module.NAME: module for module in (sod_shock, sedov_blast, square_test)}
