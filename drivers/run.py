@@ -9,9 +9,6 @@ from sphcore.config import ConfigWarning, load_scene
 from sphcore.problems import get_problem
 from sphcore.scheme import get_scheme, registry
 
-#: Physics this package can simulate beside hydrodynamics, by scene section (printed at start-up).
-OPTIONAL_PHYSICS = {"Cooling": "cooling", "Feedback": "thermal feedback",
-                    "ExternalPotential": "external potential", "Gravity": "self-gravity"}
 
 
 def load(args):
@@ -45,9 +42,10 @@ def run_command(args) -> int:
     print(f"sph: scene {args.scene}: {p.n} gas particles in {p.dim}D, scheme {sim.scheme.name}, "
           f"kernel {sim.kernel.name} (N_ngb {sim.kernel.neighbour_number(scene.get('SPH', 'resolution_eta')):.1f}), "
           f"{threads} thread(s), output in {out}/")
-    simulated = ["hydrodynamics"] + [name for sec, name in OPTIONAL_PHYSICS.items() if sec in scene.sections]
-    skipped = [name for sec, name in OPTIONAL_PHYSICS.items() if sec not in scene.sections]
-    print(f"sph: simulating {', '.join(simulated)}; not simulating {', '.join(skipped)}")
+    from sphcore.effects import effect_classes
+    simulated = ["hydrodynamics"] + [e.description for e in sim.effects]
+    skipped = [cls.description for name, cls in effect_classes().items() if name not in scene.sections]
+    print(f"sph: simulating {', '.join(simulated)}; not simulating {', '.join(skipped + ['self-gravity'])}")
     summary = sim.run(max_steps=args.max_steps)
     t = summary["timers"]
     print(f"sph: done: t = {summary['time']:.6g} in {summary['steps']} steps, {summary['updates']} particle-updates, "

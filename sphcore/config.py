@@ -472,16 +472,18 @@ def _apply_overrides(raw: dict, overrides: Iterable[str], sources: _Sources) -> 
             sources.overrides[(section, key)] = where
 
 
-def _check_section_names(raw: dict, sources: _Sources, messages: list[str]) -> None:
+def _check_section_names(raw: dict, sources: _Sources, messages: list[str],
+                         optional: Iterable[str] = ()) -> None:
     """Error for an unknown section, warning for a SWIFT section not simulated here."""
+    known = [*SECTIONS, *optional]
     for name in raw:
-        if name in SECTIONS:
+        if name in known:
             continue
         if name in SWIFT_UNSIMULATED_SECTIONS:
             messages.append(f"{sources(name)}: section {name!r} belongs to a SWIFT module this "
                             "package does not simulate; ignored")
             continue
-        hint = _did_you_mean(name, [*SECTIONS, *SWIFT_UNSIMULATED_SECTIONS], SECTIONS,
+        hint = _did_you_mean(name, [*known, *SWIFT_UNSIMULATED_SECTIONS], known,
                              "sections used here")
         raise ConfigError(f"{sources(name)}: unknown section {_show(name)} {hint}")
 
@@ -604,7 +606,8 @@ _CHECKS = {"TimeIntegration": _check_time_integration, "SPH": _check_sph}
 
 def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: str | None = None,
                *, scheme_lookup: Callable[[str], Any], problem_lookup: Callable[[str], Any],
-               default_scheme: str = "traditional") -> Scene:
+               default_scheme: str = "traditional",
+               optional_sections: dict[str, Iterable[Any]] | None = None) -> Scene:
     """Read, override and validate a scene file; raise :class:`ConfigError` on any problem.
 
     ``overrides`` are ``Section:key=value`` or ``Section:key:value`` strings applied on top of the
@@ -612,7 +615,9 @@ def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: s
     ``Scheme:name``, else ``default_scheme``. ``scheme_lookup(name)`` returns an object whose
     ``parameters`` extend ``SPH``; ``problem_lookup(name)`` returns a module whose ``PARAMETERS``
     extend ``InitialConditions`` and whose ``DIMENSIONS`` list the allowed ``dimension`` values.
-    Both raise KeyError for an unknown name. Warnings about ignored SWIFT sections and keys are
+    Both raise KeyError for an unknown name. ``optional_sections`` maps the sections of physics
+    effects to their parameters: such a section is validated and kept only when the scene has it.
+    Warnings about ignored SWIFT sections and keys are
     kept in ``Scene.warnings`` and emitted as :class:`ConfigWarning`.
     """
     path = os.fspath(path)
@@ -620,12 +625,18 @@ def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: s
     raw = _read_yaml(path)
     _apply_overrides(raw, overrides, sources)
     messages: list[str] = []
-    _check_section_names(raw, sources, messages)
+    if optional_sections is None:
+        from .effects import effect_sections
+        optional_sections = effect_sections()
+    _check_section_names(raw, sources, messages, optional_sections)
 
     scheme_name, scheme_obj = _resolve_scheme(raw, scheme, default_scheme, scheme_lookup, sources)
     ic_schema, dimensions = _initial_conditions_schema(raw, problem_lookup, sources)
     schemas = dict(SECTIONS, InitialConditions=ic_schema,
                    SPH=SECTIONS["SPH"].extended(scheme_obj.parameters, f"scheme {scheme_name!r}"))
+    for name, params in optional_sections.items():
+        if name in raw:
+            schemas[name] = Section(name, tuple(_as_param_spec(p) for p in params))
 
     sections = {}
     for name, schema in schemas.items():

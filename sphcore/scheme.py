@@ -74,6 +74,7 @@ class BoundScheme:
         self.gamma = gamma
         self.kernel = kernel
         self._mod = scheme.compiled()
+        self._particles = particles
         self._state = self._mod.SchemeState(particles, kernel, core_params, params, gamma)
 
     @property
@@ -108,6 +109,26 @@ class BoundScheme:
 
     def convert_quantities(self):
         self._mod.convert_quantities(self._state)
+
+    def energy_rate(self, idx):
+        """du/dt of particles idx from the last force loop [energy per mass per time]."""
+        rate = getattr(self._mod, "energy_rate", None)
+        return rate(self._state, idx) if rate is not None else self._particles["du_dt"][idx]
+
+    def full_energy(self, idx):
+        """Specific internal energy at the last kick (u_full) of particles idx."""
+        full = getattr(self._mod, "full_energy", None)
+        if full is not None:
+            return full(self._state, idx)
+        return self._particles["u_full" if self._particles.has("u_full") else "u"][idx]
+
+    def add_energy_rate(self, idx, du_dt):
+        """Add an effect's du/dt (cooling) to particles idx, in the scheme's own variable."""
+        add = getattr(self._mod, "add_energy_rate", None)
+        if add is not None:
+            add(self._state, idx, du_dt)
+        else:
+            self._particles["du_dt"][idx] += du_dt
 
     def feedback_reset(self, indices, u_new):
         """Inject energy: set the specific internal energy of particles `indices` to `u_new` with the

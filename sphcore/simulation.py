@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from . import problems
+from .effects import effect_classes
 from .ic_file import read_ic_file
 from .kernels import KernelFunction
 from .neighbours import Tree, morton_order
@@ -23,7 +24,7 @@ from .scheme import get_scheme
 from .snapshot import snapshot_name, write_snapshot
 from .neighbours import limiter_marks
 from .timeline import MAX_NR_TIMESTEPS, TimeLine, constrain_bins, dti_of_bin, max_active_bin
-from .units import UnitSystem
+from .units import UnitSystem, mean_molecular_weight
 
 #: Steps between Morton re-sorts of the particles; the tree is refitted on the other steps.
 REBUILD_EVERY = 8
@@ -31,11 +32,6 @@ REBUILD_EVERY = 8
 
 class RunError(RuntimeError):
     """A run that cannot continue (non-finite values, a time-step below dt_min, ...)."""
-
-
-def mean_molecular_weight(T: float, X: float, T_ion: float) -> float:
-    """Neutral (T <= T_ion) or fully ionised primordial gas (time_integration.md section 6)."""
-    return 4.0 / (1.0 + 3.0 * X) if T <= T_ion else 4.0 / (8.0 - 5.0 * (1.0 - X))
 
 
 def load_initial_conditions(scene, units: UnitSystem):
@@ -107,6 +103,13 @@ class Simulation:
             "use_mass_weighted_num_ngb": sph["use_mass_weighted_num_ngb"],
             "time_base": self.timeline.time_base,
         }
+        self.effects = []
+        for name, cls in effect_classes().items():
+            if name in sec:
+                for spec in cls.fields:
+                    p.declare(spec)
+                self.effects.append(cls(sec[name], self))
+        self.core_params["u_min"] = max([u_min] + [getattr(e, "u_floor", 0.0) for e in self.effects])
         scheme_params = {q.name: sph[q.name] for q in self.scheme.parameters}
         self.hydro = self.scheme.bind(p, self.kernel, self.core_params, scheme_params, self.gamma)
         self.tree = None
@@ -131,6 +134,13 @@ class Simulation:
                  "Thermal variable": self.scheme.thermodynamic_variable}
         attrs.update({f"{k}": v for k, v in self.hydro.params.items()})
         return attrs
+
+    def statistics(self) -> dict:
+        """Conserved quantities for statistics.txt, with the effects' columns (E_pot, E_rad)."""
+        stats = compute_statistics(self.particles)
+        for effect in self.effects:
+            stats.update(effect.statistics(self))
+        return stats
 
     def write_snapshot(self, index: int, t: float):
         snap = self.scene.sections["Snapshots"]
@@ -175,12 +185,27 @@ class Simulation:
         """Kick particles idx over `ticks` integer ticks each (an int or an array)."""
         dt = np.empty(idx.shape)
         dt[:] = np.asarray(ticks, dtype=np.float64) * self.timeline.time_base
+        for effect in self.effects:
+            effect.on_kick(self, idx, dt)
         self.hydro.kick(idx, dt)
+
+    def _timesteps(self, idx):
+        """Requested time-steps: the scheme's (CFL, h change) and every effect's limit."""
+        dt = self.hydro.timesteps(idx)
+        for effect in self.effects:
+            limit = effect.timestep(self, idx)
+            if limit is not None:
+                dt = np.minimum(dt, limit)
+        return dt
+
+    def _after_force(self, active):
+        for effect in self.effects:
+            effect.after_force(self, active)
 
     def _new_bins(self, active) -> np.ndarray:
         """Bins of the active particles' next steps (time_integration.md section 3)."""
         p = self.particles
-        dt = self.hydro.timesteps(active)
+        dt = self._timesteps(active)
         bins = self.timeline.bins_from_dt(dt, p.ids[active])
         if np.any(bins < 1):
             k = np.flatnonzero(bins < 1)[:5]
@@ -234,7 +259,7 @@ class Simulation:
         ti_beg_old = (self.ti_current // D_old) * D_old
         self._kick(sync, -D_old // 2)
         self._kick(sync, self.ti_current - ti_beg_old)
-        bins = self.timeline.bins_from_dt(self.hydro.timesteps(sync), p.ids[sync])
+        bins = self.timeline.bins_from_dt(self._timesteps(sync), p.ids[sync])
         if self.limiter:
             bins = np.minimum(bins, p.min_ngb_bin[sync].astype(np.int64) + 2)
         p.time_bin[sync] = np.minimum(bins, max_active_bin(self.ti_current))
@@ -302,8 +327,9 @@ class Simulation:
             self.hydro.density(self.tree, active)
         self.timers["density"] += wallclock.perf_counter() - t0
         self._hydro_loops(active)
+        self._after_force(active)
         self.updates = 0
-        self._start_steps(active)
+        self._start_steps(active, self._apply_feedback())
 
     def next_step_end(self) -> int:
         """ti_end_min: the earliest end of any particle's current step."""
@@ -324,12 +350,16 @@ class Simulation:
         active = np.flatnonzero(ti_next % dti == 0).astype(np.int32)
         self._hydro_loops(active)
         t0 = wallclock.perf_counter()
+        self._after_force(active)
         self._kick(active, dti[active] // 2)
         self.hydro.reset_predicted(active)
         dt = (ti_next - self.ti_current) * tl.time_base
+        t_prev = tl.time(self.ti_current)
         self.ti_current = ti_next
         self.step += 1
         self._check_finite()
+        for effect in self.effects:
+            effect.feedback(self, t_prev, tl.time(ti_next))
         flagged = self._apply_feedback()
         if self.ti_current < MAX_NR_TIMESTEPS:
             self._start_steps(active, flagged)
@@ -360,7 +390,7 @@ class Simulation:
             while out_times and out_times[0] <= t_now:
                 written.append(self.write_snapshot(len(written), out_times.pop(0)))
             while stat_times and stat_times[0] <= t_now:
-                stats_file.write(self.step, stat_times.pop(0), compute_statistics(self.particles))
+                stats_file.write(self.step, stat_times.pop(0), self.statistics())
             while self.ti_current < MAX_NR_TIMESTEPS and (max_steps is None or self.step < max_steps):
                 t_next = tl.time(self.next_step_end())
                 while out_times and out_times[0] < t_next - 1e-12 * abs(t_next):
@@ -374,7 +404,7 @@ class Simulation:
                                  1e3 * (wallclock.perf_counter() - t_step))
                 while stat_times and stat_times[0] <= t_now * (1 + 1e-12):
                     stat_times.pop(0)
-                    stats_file.write(self.step, t_now, compute_statistics(self.particles))
+                    stats_file.write(self.step, t_now, self.statistics())
                 while out_times and out_times[0] <= t_now * (1 + 1e-12):
                     out_times.pop(0)
                     written.append(self.write_snapshot(len(written), t_now))

@@ -128,3 +128,9 @@ class UnitSystem:
         if not mu > 0:
             raise ValueError(f"mean molecular weight must be > 0, got {mu}")
         return self.constant("k_B") / ((gamma - 1.0) * mu * self.constant("m_p"))
+
+
+def mean_molecular_weight(T, X: float, T_ion: float):
+    """Mean molecular weight of primordial gas with hydrogen mass fraction X: neutral for
+    T <= T_ion, fully ionised above (spec/time_integration.md section 6)."""
+    return np.where(np.asarray(T) <= T_ion, 4.0 / (1.0 + 3.0 * X), 4.0 / (8.0 - 5.0 * (1.0 - X)))

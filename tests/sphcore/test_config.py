@@ -162,7 +162,7 @@ def test_good_scene_resolves_with_defaults(write):
         f"Unit{u}_in_cgs": 1.0 for u in ("Mass", "Length", "Velocity", "Current", "Temp")}
     assert scene.sections["TimeIntegration"] == {
         "time_begin": 0.0, "time_end": 0.2, "dt_min": 1e-7, "dt_max": 1e-2,
-        "global_timestep": False}
+        "global_timestep": False, "time_step_limiter": True}
     assert scene.sections["Statistics"] == {
         "delta_time": 1e-2, "time_first": 0.0, "energy_file_name": "statistics",
         "timestep_file_name": "timesteps"}
@@ -356,7 +356,7 @@ BAD_PATCH = [  # (id, patch of GOOD, expected message after the path)
     ("unknown-section-wrong-case", {"sph": {}},
      r": unknown section 'sph' \(did you mean 'SPH'\?\)"),
     ("unknown-section-far", {"Wibble": {}},
-     r": unknown section 'Wibble' \(sections used here: InternalUnitSystem, .*Scheme\)"),
+     r": unknown section 'Wibble' \(sections used here: InternalUnitSystem, .*Scheme, Cooling, Feedback, ExternalPotential\)"),
     ("unknown-key-near-miss", {"SPH:resolution_etta": 1.2},
      r": SPH: unknown key 'resolution_etta' \(did you mean 'resolution_eta'\?\)"),
     ("unknown-key-far", {"SPH:zzz": 1},

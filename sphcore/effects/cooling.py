@@ -1,0 +1,95 @@
+"""`Cooling`: analytic radiative cooling of the gas with a temperature floor.
+
+Models (specific energy u per time, internal units):
+    constant    du/dt = -cooling_rate
+    power_law   du/dt = -cooling_rate (T / T_ref)^beta
+Temperatures are converted with astropy's constants in the scene's units (mean molecular weight of
+neutral or ionised primordial gas, as for SPH:minimal_temperature). The floor is also the run's
+minimal energy (the kicks and drifts clamp at it), and a particle's rate is limited so that the
+half-kick ending its step lands on the floor rather than below; the time-step limit is
+timestep_factor * u / |du/dt| (SWIFT's constant-cooling criterion). Radiated energy is accumulated
+from what the kicks apply, clamped at the floor (statistics column E_rad).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import REQUIRED, ParamSpec
+from ..fields import FieldSpec, SPECIFIC_ENERGY_RATE
+from ..timeline import dti_of_bin
+from ..units import mean_molecular_weight
+from . import Effect
+
+
+class Cooling(Effect):
+    section = "Cooling"
+    description = "cooling"
+    parameters = (
+        ParamSpec("model", str, "constant", "cooling function", choices=("constant", "power_law")),
+        ParamSpec("cooling_rate", float, REQUIRED, "cooling rate [internal energy per unit mass per time]",
+                  minimum=0.0),
+        ParamSpec("T_ref", float, 1e4, "reference temperature of the power law [K]", minimum=0.0,
+                  exclusive_minimum=True),
+        ParamSpec("beta", float, 0.5, "power-law index of the temperature dependence"),
+        ParamSpec("minimal_temperature", float, 1e4, "cooling floor [K]", minimum=0.0),
+        ParamSpec("timestep_factor", float, 0.1, "time-step limit factor", minimum=0.0, exclusive_minimum=True),
+    )
+    fields = (FieldSpec("du_dt_cool", units=SPECIFIC_ENERGY_RATE, snapshot_name="CoolingRates",
+                        description="Radiative cooling rates of the internal energy"),)
+
+    def __init__(self, params: dict, sim):
+        super().__init__(params, sim)
+        sph = sim.scene.sections["SPH"]
+        self.X, self.T_ion = sph["H_mass_fraction"], sph["H_ionization_temperature"]
+        self.units, self.gamma = sim.units, sim.gamma
+        T = params["minimal_temperature"]
+        self.u_floor = float(self.units.temperature_to_internal_energy(
+            T, mean_molecular_weight(T, self.X, self.T_ion), self.gamma))
+        self.radiated = 0.0
+
+    def temperature(self, u):
+        """T [K] of specific energy u, neutral below T_ion and ionised above."""
+        T_neutral = self.units.internal_energy_to_temperature(u, mean_molecular_weight(0.0, self.X, self.T_ion),
+                                                              self.gamma)
+        T_ionised = self.units.internal_energy_to_temperature(u, mean_molecular_weight(np.inf, self.X, self.T_ion),
+                                                              self.gamma)
+        return np.where(T_neutral <= self.T_ion, T_neutral, T_ionised)
+
+    def rate(self, u):
+        """du/dt of the cooling function alone (<= 0) [internal units]."""
+        if self.params["model"] == "constant":
+            return np.full_like(u, -self.params["cooling_rate"])
+        return -self.params["cooling_rate"] * (self.temperature(u) / self.params["T_ref"]) ** self.params["beta"]
+
+    def after_force(self, sim, active):
+        self.calls += 1
+        p = sim.particles
+        u_full = sim.hydro.full_energy(active)        # at mid-step, before kick2
+        du = np.where(u_full > self.u_floor, self.rate(p.u[active]), 0.0)
+        half = 0.5 * dti_of_bin(p.time_bin[active]) * sim.timeline.time_base
+        du_hydro = sim.hydro.energy_rate(active)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            limit = np.where(half > 0, (self.u_floor - u_full) / half - du_hydro, -np.inf)
+        du = np.where(du < limit, np.minimum(limit, 0.0), du)
+        p.du_dt_cool[active] = du
+        sim.hydro.add_energy_rate(active, du)
+
+    def on_kick(self, sim, idx, dt):
+        """Called before each kick: the energy this kick's cooling part removes (clamped at the floor)."""
+        self.calls += 1
+        m, du = sim.particles.m[idx], sim.particles.du_dt_cool[idx]
+        loss = -du * dt
+        forward = dt > 0
+        room = np.maximum(sim.hydro.full_energy(idx) - self.u_floor, 0.0)
+        loss = np.where(forward, np.minimum(loss, room), loss)
+        self.radiated += float(np.sum(m * loss))
+
+    def timestep(self, sim, active):
+        self.calls += 1
+        p = sim.particles
+        du = np.abs(p.du_dt_cool[active])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(du > 0, self.params["timestep_factor"] * p.u[active] / du, np.inf)
+
+    def statistics(self, sim) -> dict:
+        return {"E_rad": self.radiated}
