@@ -3,6 +3,8 @@
 Models (specific energy u per time, internal units):
     constant    du/dt = -cooling_rate
     power_law   du/dt = -cooling_rate (T / T_ref)^beta
+    lambda      du/dt = -n_H^2 Lambda / rho, n_H = X rho / m_H, Lambda = lambda_cgs [erg cm^3 s^-1]
+                (SWIFT's LambdaCooling form)
 Temperatures are converted with astropy's constants in the scene's units (mean molecular weight of
 neutral or ionised primordial gas, as for SPH:minimal_temperature). The floor is also the run's
 minimal energy (the kicks and drifts clamp at it), and a particle's rate is limited so that the
@@ -25,9 +27,10 @@ class Cooling(Effect):
     section = "Cooling"
     description = "cooling"
     parameters = (
-        ParamSpec("model", str, "constant", "cooling function", choices=("constant", "power_law")),
-        ParamSpec("cooling_rate", float, REQUIRED, "cooling rate [internal energy per unit mass per time]",
+        ParamSpec("model", str, "constant", "cooling function", choices=("constant", "power_law", "lambda")),
+        ParamSpec("cooling_rate", float, 0.0, "cooling rate [internal energy per unit mass per time]",
                   minimum=0.0),
+        ParamSpec("lambda_cgs", float, 0.0, "Lambda / n_H^2 of the lambda model [erg cm^3 s^-1]", minimum=0.0),
         ParamSpec("T_ref", float, 1e4, "reference temperature of the power law [K]", minimum=0.0,
                   exclusive_minimum=True),
         ParamSpec("beta", float, 0.5, "power-law index of the temperature dependence"),
@@ -46,6 +49,16 @@ class Cooling(Effect):
         self.u_floor = float(self.units.temperature_to_internal_energy(
             T, mean_molecular_weight(T, self.X, self.T_ion), self.gamma))
         self.radiated = 0.0
+        if params["model"] != "lambda" and params["cooling_rate"] <= 0:
+            raise ValueError(f"Cooling:cooling_rate must be > 0 for the {params['model']!r} model")
+        if params["model"] == "lambda":
+            if params["lambda_cgs"] <= 0:
+                raise ValueError("Cooling:lambda_cgs must be > 0 for the 'lambda' model")
+            import astropy.units as au
+            from astropy.constants import m_p
+            # du/dt = -(X rho / m_H)^2 Lambda / rho = -rho X^2 Lambda / m_H^2 = -rho * self.lambda_coeff
+            coeff = (self.X ** 2 * params["lambda_cgs"] * au.erg * au.cm ** 3 / au.s / m_p ** 2)
+            self.lambda_coeff = float(self.units.to_internal(coeff.to(au.cm ** 5 / au.g / au.s ** 3)))
 
     def temperature(self, u):
         """T [K] of specific energy u, neutral below T_ion and ionised above."""
@@ -55,17 +68,20 @@ class Cooling(Effect):
                                                               self.gamma)
         return np.where(T_neutral <= self.T_ion, T_neutral, T_ionised)
 
-    def rate(self, u):
+    def rate(self, u, rho):
         """du/dt of the cooling function alone (<= 0) [internal units]."""
-        if self.params["model"] == "constant":
+        model = self.params["model"]
+        if model == "constant":
             return np.full_like(u, -self.params["cooling_rate"])
+        if model == "lambda":
+            return -self.lambda_coeff * rho
         return -self.params["cooling_rate"] * (self.temperature(u) / self.params["T_ref"]) ** self.params["beta"]
 
     def after_force(self, sim, active):
         self.calls += 1
         p = sim.particles
         u_full = sim.hydro.full_energy(active)        # at mid-step, before kick2
-        du = np.where(u_full > self.u_floor, self.rate(p.u[active]), 0.0)
+        du = np.where(u_full > self.u_floor, self.rate(p.u[active], p.rho[active]), 0.0)
         half = 0.5 * dti_of_bin(p.time_bin[active]) * sim.timeline.time_base
         du_hydro = sim.hydro.energy_rate(active)
         with np.errstate(divide="ignore", invalid="ignore"):
