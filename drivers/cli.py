@@ -26,6 +26,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--overwrite", action="store_true", help="replace existing output files")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--max-steps", type=int, help="stop after this many steps")
+    run.add_argument("--restart", action="store_true",
+                     help="continue from the newest valid restart file in the output folder")
+    run.add_argument("--time-limit", type=float, metavar="HOURS",
+                     help="stop with a restart file after this much wall-clock time")
 
     sub.add_parser("schemes", help="list the registered hydro schemes and their parameters")
 
@@ -33,6 +37,30 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("snapshot")
     plot.add_argument("-o", "--output", help="PNG path (default: the snapshot's name with .png)")
     plot.add_argument("--problem", help="problem name when the snapshot does not record its generator")
+
+    compare = sub.add_parser("compare", help="run a scene for several schemes, knob values and resolutions; "
+                                             "tables and plots of error against cost")
+    compare.add_argument("scene", help="YAML scene file of a built-in problem (its exact solution gives the errors)")
+    compare.add_argument("--schemes", help="comma-separated scheme names (default: every registered scheme)")
+    compare.add_argument("--resolutions", help="comma-separated InitialConditions:resolution values "
+                                               "(default: the scene's)")
+    compare.add_argument("--vary", action="append", default=[], metavar="SECTION:key=v1,v2,...",
+                         help="values of one knob to compare (repeatable: every combination runs)")
+    compare.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION:key=value",
+                         help="override one value of the scene in every run (repeatable)")
+    compare.add_argument("--threads", type=int, help="OpenMP threads of each run (default: all cores)")
+    compare.add_argument("--jobs", type=int, default=1,
+                         help="runs at the same time (default 1; more disturbs the timings)")
+    compare.add_argument("--output-dir", required=True, help="folder for compare.csv/.json/.md and the plots")
+    compare.add_argument("--cache-dir", help="folder of the cached runs (default: OUTPUT_DIR/runs)")
+    compare.add_argument("--metrics", help="comma-separated error metrics to plot (default: the problem's main ones)")
+    compare.add_argument("--profile-resolution", type=int,
+                         help="resolution of the profile plot (default: the highest that finished)")
+    compare.add_argument("--timeout", type=float, help="kill a run after this many seconds (reported as failed)")
+    compare.add_argument("--max-energy-drift", type=float, default=0.05,
+                         help="mark a run unstable when max |E(t)-E(0)|/E(0) exceeds this (default 0.05)")
+    compare.add_argument("--rerun-failed", action="store_true", help="rerun cached runs that failed")
+    compare.add_argument("--force", action="store_true", help="rerun every combination, ignoring the cache")
 
     bench = sub.add_parser("bench", help="measure particle-updates per second and the neighbour search")
     bench.add_argument("--schemes", default="traditional", help="comma-separated scheme names")
@@ -57,6 +85,9 @@ def main(argv=None) -> int:
         if args.command == "plot":
             from drivers.plot import plot_command
             return plot_command(args)
+        if args.command == "compare":
+            from drivers.compare import compare_command
+            return compare_command(args)
         if args.command == "bench":
             from drivers.bench import bench_command
             return bench_command(args)

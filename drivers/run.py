@@ -38,6 +38,7 @@ def run_command(args) -> int:
     threads = set_threads(args.threads)
     out = Path(args.output_dir) if args.output_dir else Path("output") / Path(args.scene).stem
     sim = Simulation(scene, out, overwrite=args.overwrite, progress=not args.no_progress)
+    sim.time_limit_hours = args.time_limit or 0.0
     p = sim.particles
     print(f"sph: scene {args.scene}: {p.n} gas particles in {p.dim}D, scheme {sim.scheme.name}, "
           f"kernel {sim.kernel.name} (N_ngb {sim.kernel.neighbour_number(scene.get('SPH', 'resolution_eta')):.1f}), "
@@ -46,7 +47,7 @@ def run_command(args) -> int:
     simulated = ["hydrodynamics"] + [e.description for e in sim.effects]
     skipped = [cls.description for name, cls in effect_classes().items() if name not in scene.sections]
     print(f"sph: simulating {', '.join(simulated)}; not simulating {', '.join(skipped + ['self-gravity'])}")
-    summary = sim.run(max_steps=args.max_steps)
+    summary = sim.run(max_steps=args.max_steps, resume=args.restart)
     t = summary["timers"]
     print(f"sph: done: t = {summary['time']:.6g} in {summary['steps']} steps, {summary['updates']} particle-updates, "
           f"{summary['wall_time']:.2f} s wall ({summary['updates_per_second']:.3g} updates/s; "
@@ -54,6 +55,11 @@ def run_command(args) -> int:
           f"tree {t['tree']:.2f} s)")
     for path in summary["snapshots"]:
         print(f"sph: wrote {path}")
+    if "stopped" in summary:
+        print(f"sph: stopped ({summary['stopped']}) at step {summary['steps']} with a restart file in "
+              f"{sim.restart_folder()}/; continue with: sph run {args.scene} --restart"
+              + (f" --output-dir {args.output_dir}" if args.output_dir else ""))
+        return {"SIGINT": 130, "SIGTERM": 143}.get(summary["stopped"], 0)
     return 0
 
 

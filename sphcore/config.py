@@ -305,6 +305,17 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
          "cleanup_smoothing_lengths", "stars_smoothing_length", "black_holes_smoothing_length",
          "shift", "replicate", "remap_ids", "metadata_group_name"})),
     Section("Scheme", (ParamSpec("name", str, None, "hydro scheme (--scheme wins)"),)),
+    Section("Restarts", (
+        ParamSpec("enable", bool, True, "write restart files"),
+        ParamSpec("save", bool, True, "keep the previous restart file as a copy"),
+        ParamSpec("onexit", bool, False, "also write a restart file when the run ends"),
+        ParamSpec("subdir", str, "restart", "folder of the restart files, inside the output folder"),
+        ParamSpec("basename", str, "swift", "common part of the restart file names"),
+        _positive("delta_hours", "wall-clock hours between restart files", 5.0),
+        ParamSpec("delta_steps", int, 0, "also write one every this many steps (0: off)", minimum=0),
+        ParamSpec("max_run_time", float, 0.0, "stop with a restart file after this many wall-clock hours "
+                  "(0: no limit)", minimum=0.0),
+    ), ignored=frozenset({"stop_steps", "resubmit_on_exit", "resubmit_command", "lose_restarts"})),
 )}
 """Built-in schema of the sections this package uses, before the scheme and generator keys."""
 
@@ -313,7 +324,7 @@ _GENERATOR = ParamSpec("generator", str, REQUIRED, "built-in problem generator")
 
 SWIFT_UNSIMULATED_SECTIONS = frozenset({
     # run control, I/O and parallelism
-    "MetaData", "Scheduler", "Restarts", "DomainDecomposition", "CSDS", "ForceChecks",
+    "MetaData", "Scheduler", "DomainDecomposition", "CSDS", "ForceChecks",
     "LineOfSight", "PowerSpectrum", "StructureFinding", "FOF",
     # physics modules
     "PhysicalConstants", "Cosmology", "Gravity", "Stars", "Neutrino", "EoS",

@@ -3,9 +3,10 @@ from .config import ConfigError
 from .initial_conditions import InitialConditionsError
 from .kernels import KernelError
 from .problems import ProblemParameterError, UnknownProblemError
+from .restart import RestartError
 from .scheme import UnknownSchemeError
 from .simulation import RunError
 
 USER_ERRORS = (ConfigError, InitialConditionsError, KernelError, ProblemParameterError,
-               UnknownProblemError, UnknownSchemeError, RunError, FileExistsError, FileNotFoundError,
+               UnknownProblemError, UnknownSchemeError, RunError, RestartError, FileExistsError, FileNotFoundError,
                FloatingPointError)

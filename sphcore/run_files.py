@@ -7,6 +7,7 @@ Columns of physics this code does not simulate (dark matter, stars, black holes,
 """
 from __future__ import annotations
 
+import os
 import socket
 
 import astropy.units as u
@@ -101,7 +102,11 @@ class StatisticsFile:
     gamma  adiabatic index (the entropy column's unit depends on it)
     """
 
-    def __init__(self, path, units: UnitSystem, *, gamma: float = 5.0 / 3.0, overwrite: bool = False):
+    def __init__(self, path, units: UnitSystem, *, gamma: float = 5.0 / 3.0, overwrite: bool = False,
+                 resume_step: int | None = None):
+        if resume_step is not None:
+            self._file = _resume(path, resume_step)
+            return
         self._file = _open_new(path, overwrite)
         unit_lines = _unit_lines(units, gamma)
         lines = ["# Global statistics file",
@@ -157,7 +162,11 @@ class TimestepsFile:
           "Hydrodynamic kernel": "Quartic spline (M5)", "Number of threads": 4}
     """
 
-    def __init__(self, path, *, info: dict | None = None, overwrite: bool = False):
+    def __init__(self, path, *, info: dict | None = None, overwrite: bool = False,
+                 resume_step: int | None = None):
+        if resume_step is not None:
+            self._file = _resume(path, resume_step)
+            return
         self._file = _open_new(path, overwrite)
         lines = [f"# Host: {socket.gethostname()}"]
         lines += [f"# {label}: {value}" for label, value in (info or {}).items()]
@@ -186,6 +195,21 @@ class TimestepsFile:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _resume(path, step: int):
+    """Reopen a text output for appending after a restart at `step`: lines of later steps (written
+    before the run was killed) are dropped, so the file continues exactly as without the kill."""
+    with open(path, encoding="utf-8") as f:
+        lines = f.readlines()
+    kept = [line for line in lines if line.startswith("#") or not line.strip() or int(line.split()[0]) <= step]
+    tmp = f"{path}.tmp"
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.writelines(kept)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    return open(path, "a", buffering=1, encoding="utf-8")
 
 
 def _open_new(path, overwrite: bool):

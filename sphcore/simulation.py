@@ -7,7 +7,10 @@ particles (section 4). `TimeIntegration:global_timestep` puts every particle on 
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+import threading
 import time as wallclock
 from pathlib import Path
 
@@ -19,6 +22,7 @@ from .ic_file import read_ic_file
 from .kernels import KernelFunction
 from .neighbours import Tree, morton_order
 from .particles import ParticleSet
+from .restart import read_restart, write_restart
 from .run_files import StatisticsFile, TimestepsFile, compute_statistics
 from .scheme import get_scheme
 from .snapshot import snapshot_name, write_snapshot
@@ -122,6 +126,16 @@ class Simulation:
         self.all_active = np.arange(p.n, dtype=np.int32)
         self.global_timestep = ti["global_timestep"]
         self._feedback = []
+        self.snapshots = []
+        self.out_times, self.stat_times = [], []
+        self.limited = self.synchronised = 0
+        self.tree_keys = None
+        self.time_limit_hours = 0.0
+        self._stop = None
+        self._start = None
+        self._wall_before = 0.0
+        self._last_restart_wall = 0.0
+        self._overwrite_from = None
         self.limiter = ti["time_step_limiter"] and not self.global_timestep
 
     # -- outputs ---------------------------------------------------------------------------------
@@ -147,18 +161,19 @@ class Simulation:
         path = self.output_dir / snapshot_name(snap["basename"], index)
         if not np.all(np.isfinite(self.particles.u)) or not np.all(np.isfinite(self.particles.x)):
             raise RunError(f"refusing to write {path}: non-finite particle values")
+        overwrite = self.overwrite or (self._overwrite_from is not None and index >= self._overwrite_from)
         write_snapshot(path, self.particles, time=t, step=self.step, units=self.units,
                        parameters=self.scene.sections, hydro_scheme=self.hydro_scheme_attributes(),
-                       run_name=Path(self.scene.path).stem, overwrite=self.overwrite)
+                       run_name=Path(self.scene.path).stem, overwrite=overwrite)
         return path
 
     # -- the steps -------------------------------------------------------------------------------
     def _sort_and_build_tree(self):
         t0 = wallclock.perf_counter()
         p = self.particles
-        perm, keys = morton_order(p.x, p.box_size, p.periodic, p.dim)
+        perm, self.tree_keys = morton_order(p.x, p.box_size, p.periodic, p.dim)
         p.reorder(perm)
-        self.tree = Tree(p.x, self.kernel.gamma * p.h, keys, p.box_size, p.periodic)
+        self.tree = Tree(p.x, self.kernel.gamma * p.h, self.tree_keys, p.box_size, p.periodic)
         self.steps_since_rebuild = 0
         self.timers["tree"] += wallclock.perf_counter() - t0
 
@@ -366,56 +381,169 @@ class Simulation:
         self.timers["other"] += wallclock.perf_counter() - t0
         return dt, len(active)
 
-    def run(self, max_steps: int | None = None) -> dict:
-        """Run to TimeIntegration:time_end (or max_steps) writing every output; returns a summary."""
+    # -- restarts --------------------------------------------------------------------------------
+    def restart_folder(self) -> Path:
+        return self.output_dir / self.scene.sections["Restarts"]["subdir"]
+
+    def _state(self) -> dict:
+        return {"ti_current": self.ti_current, "step": self.step, "t_drifted": self.t_drifted,
+                "steps_since_rebuild": self.steps_since_rebuild, "updates": self.updates,
+                "limited": self.limited, "synchronised": self.synchronised, "timers": self.timers,
+                "out_times": self.out_times, "stat_times": self.stat_times, "snapshots": self.snapshots,
+                "wall_time": self.wall_time(), "scheme": self.scheme.name, "n": self.particles.n,
+                "feedback": [(ids.tolist(), u.tolist()) for ids, u in self._feedback],
+                "effects": {e.section: e.get_state() for e in self.effects},
+                "scene": self.scene.to_yaml()}
+
+    def write_restart(self) -> Path:
+        """Checkpoint the run at the current step boundary (sphcore.restart)."""
+        arrays = {f"particles.{name}": self.particles[name] for name in self.particles.field_names()}
+        arrays["tree_keys"] = self.tree_keys
+        cfg = self.scene.sections["Restarts"]
+        path = write_restart(self.restart_folder(), cfg["basename"], arrays, self._state(), cfg["save"])
+        self._last_restart_wall = wallclock.perf_counter()
+        return path
+
+    def restore(self, warn=print) -> Path:
+        """Load the newest valid restart file of this run's output folder."""
+        cfg = self.scene.sections["Restarts"]
+        arrays, state, path = read_restart(self.restart_folder(), cfg["basename"], warn)
+        if state["scheme"] != self.scheme.name or state["n"] != self.particles.n:
+            raise RunError(f"{path} is a restart of a {state['scheme']} run with {state['n']} particles; "
+                           f"this scene has {self.scheme.name} with {self.particles.n}")
+        p = self.particles
+        for key, value in arrays.items():
+            if key.startswith("particles.") and p.has(key[len("particles."):]):
+                p[key[len("particles."):]] = value
+        self.tree_keys = arrays["tree_keys"]
+        self.tree = Tree(p.x, self.kernel.gamma * p.h, self.tree_keys, p.box_size, p.periodic)
+        for key in ("ti_current", "step", "t_drifted", "steps_since_rebuild", "updates", "limited",
+                    "synchronised", "timers", "out_times", "stat_times", "snapshots"):
+            setattr(self, key, state[key])
+        self._wall_before = state["wall_time"]
+        self._feedback = [(np.asarray(i, np.int64), np.asarray(u, float)) for i, u in state["feedback"]]
+        for e in self.effects:
+            e.set_state(state["effects"].get(e.section, {}))
+        self._overwrite_from = len(self.snapshots)
+        return path
+
+    def wall_time(self) -> float:
+        return self._wall_before + (wallclock.perf_counter() - self._start if self._start else 0.0)
+
+    def request_stop(self, reason: str):
+        """Stop at the end of the current step, writing a restart file (signal handlers call this)."""
+        self._stop = reason
+
+    def _checkpoint_due(self) -> bool:
+        cfg = self.scene.sections["Restarts"]
+        if not cfg["enable"]:
+            return False
+        if cfg["delta_steps"] > 0 and self.step % cfg["delta_steps"] == 0:
+            return True
+        return wallclock.perf_counter() - self._last_restart_wall >= 3600.0 * cfg["delta_hours"]
+
+    def _time_limit_reached(self) -> bool:
+        limit = self.time_limit_hours or self.scene.sections["Restarts"]["max_run_time"]
+        return limit > 0 and self.wall_time() >= 3600.0 * limit
+
+    # -- the run ---------------------------------------------------------------------------------
+    def run(self, max_steps: int | None = None, resume: bool = False) -> dict:
+        """Run to TimeIntegration:time_end (or max_steps) writing every output; with `resume`,
+        continue from the newest restart file. Returns a summary (with "stopped" when a signal or
+        the time limit ended the run early, after writing a restart file)."""
         sec = self.scene.sections
-        snap, stats_cfg, tl = sec["Snapshots"], sec["Statistics"], self.timeline
+        stats_cfg, tl = sec["Statistics"], self.timeline
         self.output_dir.mkdir(parents=True, exist_ok=True)
-        out_times = _schedule(snap["time_first"], snap["delta_time"], tl.time_begin, tl.time_end)
-        stat_times = _schedule(stats_cfg["time_first"], stats_cfg["delta_time"], tl.time_begin, tl.time_end)
+        if resume:
+            self.restore()
+            resume_step = self.step
+        else:
+            self.out_times = _schedule(sec["Snapshots"]["time_first"], sec["Snapshots"]["delta_time"],
+                                       tl.time_begin, tl.time_end)
+            self.stat_times = _schedule(stats_cfg["time_first"], stats_cfg["delta_time"], tl.time_begin, tl.time_end)
+            resume_step = None
         stats_file = StatisticsFile(self.output_dir / f"{stats_cfg['energy_file_name']}.txt", self.units,
-                                    gamma=self.gamma, overwrite=self.overwrite)
+                                    gamma=self.gamma, overwrite=self.overwrite, resume_step=resume_step)
         steps_file = TimestepsFile(self.output_dir / f"{stats_cfg['timestep_file_name']}.txt",
                                    info={"Hydrodynamic scheme": self.scheme.name,
                                          "Hydrodynamic kernel": self.kernel.name,
                                          "Number of particles": self.particles.n,
                                          "Number of threads": os.environ.get("OMP_NUM_THREADS", "all")},
-                                   overwrite=self.overwrite)
-        start = wallclock.perf_counter()
-        written = []
-        bar = _progress_bar(tl.time_end - tl.time_begin, self.progress)
-        with stats_file, steps_file:
-            self.initialise()
-            t_now = tl.time_begin
-            while out_times and out_times[0] <= t_now:
-                written.append(self.write_snapshot(len(written), out_times.pop(0)))
-            while stat_times and stat_times[0] <= t_now:
-                stats_file.write(self.step, stat_times.pop(0), self.statistics())
+                                   overwrite=self.overwrite, resume_step=resume_step)
+        self._start = self._last_restart_wall = wallclock.perf_counter()
+        bar = _progress_bar(tl.time_end - tl.time_begin, self.progress, tl.time(self.ti_current) - tl.time_begin)
+        stopped = None
+        with stats_file, steps_file, _stop_on_signals(self):
+            if not resume:
+                self.initialise()
+                self._outputs(tl.time_begin, stats_file, at_start=True)
             while self.ti_current < MAX_NR_TIMESTEPS and (max_steps is None or self.step < max_steps):
                 t_next = tl.time(self.next_step_end())
-                while out_times and out_times[0] < t_next - 1e-12 * abs(t_next):
-                    self._drift_to(out_times[0])
-                    written.append(self.write_snapshot(len(written), out_times.pop(0)))
+                while self.out_times and self.out_times[0] < t_next - 1e-12 * abs(t_next):
+                    self._drift_to(self.out_times[0])
+                    self._snapshot(self.out_times.pop(0))
                 t_step = wallclock.perf_counter()
                 dt, n_upd = self.advance()
                 t_now = tl.time(self.ti_current)
                 bins = self.particles.time_bin
                 steps_file.write(self.step, t_now, dt, int(bins.min()), int(bins.max()), n_upd,
                                  1e3 * (wallclock.perf_counter() - t_step))
-                while stat_times and stat_times[0] <= t_now * (1 + 1e-12):
-                    stat_times.pop(0)
-                    stats_file.write(self.step, t_now, self.statistics())
-                while out_times and out_times[0] <= t_now * (1 + 1e-12):
-                    out_times.pop(0)
-                    written.append(self.write_snapshot(len(written), t_now))
-                bar.advance(dt, self.step, self.updates / max(wallclock.perf_counter() - start, 1e-9))
+                self._outputs(t_now, stats_file)
+                bar.advance(dt, self.step, self.updates / max(self.wall_time(), 1e-9))
+                if self._stop is None and self._time_limit_reached():
+                    self._stop = "time limit"
+                if self._stop is not None:
+                    if self.ti_current < MAX_NR_TIMESTEPS:
+                        self.write_restart()
+                    stopped = self._stop
+                    break
+                if self.ti_current < MAX_NR_TIMESTEPS and self._checkpoint_due():
+                    self.write_restart()
+            if stopped is None and sec["Restarts"]["onexit"]:
+                self.write_restart()
         bar.close()
-        wall = wallclock.perf_counter() - start
-        return {"steps": self.step, "updates": self.updates, "wall_time": wall,
-                "updates_per_second": self.updates / wall if wall > 0 else 0.0,
-                "snapshots": [str(s) for s in written], "timers": dict(self.timers),
-                "n_particles": self.particles.n, "time": tl.time(self.ti_current),
-                "limited": self.limited, "synchronised": self.synchronised}
+        wall = self.wall_time()
+        summary = {"steps": self.step, "updates": self.updates, "wall_time": wall,
+                   "updates_per_second": self.updates / wall if wall > 0 else 0.0,
+                   "snapshots": list(self.snapshots), "timers": dict(self.timers),
+                   "n_particles": self.particles.n, "time": tl.time(self.ti_current),
+                   "limited": self.limited, "synchronised": self.synchronised}
+        if stopped:
+            summary["stopped"] = stopped
+        return summary
+
+    def _snapshot(self, t: float):
+        self.snapshots.append(str(self.write_snapshot(len(self.snapshots), t)))
+
+    def _outputs(self, t_now: float, stats_file, at_start: bool = False):
+        """Statistics lines and snapshots due at t_now (the end of a step, or the start)."""
+        eps = 0.0 if at_start else 1e-12
+        while self.stat_times and self.stat_times[0] <= t_now * (1 + eps):
+            self.stat_times.pop(0)
+            stats_file.write(self.step, t_now, self.statistics())
+        while self.out_times and self.out_times[0] <= t_now * (1 + eps):
+            self.out_times.pop(0)
+            self._snapshot(t_now)
+
+
+@contextlib.contextmanager
+def _stop_on_signals(sim):
+    """SIGTERM and SIGINT end the run cleanly at the end of the current step (with a restart file)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)}
+
+    def handler(signum, frame):
+        sim.request_stop(signal.Signals(signum).name)
+
+    for sig in previous:
+        signal.signal(sig, handler)
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 def _schedule(first: float, delta: float, t_begin: float, t_end: float) -> list:
@@ -433,11 +561,11 @@ def _schedule(first: float, delta: float, t_begin: float, t_end: float) -> list:
 class _progress_bar:
     """tqdm bar over simulation time with steps and particle-updates/s (a no-op when disabled)."""
 
-    def __init__(self, total: float, enabled: bool):
+    def __init__(self, total: float, enabled: bool, done: float = 0.0):
         self.bar = None
         if enabled:
             from tqdm import tqdm
-            self.bar = tqdm(total=total, unit="t", mininterval=0.5, dynamic_ncols=True,
+            self.bar = tqdm(total=total, initial=done, unit="t", mininterval=0.5, dynamic_ncols=True,
                             bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}{postfix}]")
 
     def advance(self, dt, step, rate):

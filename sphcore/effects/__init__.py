@@ -41,6 +41,13 @@ class Effect:
     def statistics(self, sim) -> dict:
         return {}
 
+    def get_state(self) -> dict:
+        """What a restart file must keep (JSON-serialisable)."""
+        return {}
+
+    def set_state(self, state: dict):
+        pass
+
 
 def effect_classes() -> dict:
     """Section name -> effect class, for every effect this package provides."""

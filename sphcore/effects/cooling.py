@@ -109,3 +109,9 @@ class Cooling(Effect):
 
     def statistics(self, sim) -> dict:
         return {"E_rad": self.radiated}
+
+    def get_state(self) -> dict:
+        return {"radiated": self.radiated}
+
+    def set_state(self, state: dict):
+        self.radiated = state.get("radiated", 0.0)

@@ -73,3 +73,11 @@ class Feedback(Effect):
             self.injected += energy
             self.events.append({"time": t_now, "ids": p.ids[idx].tolist(), "energy": energy})
             self.times.remove(t)
+
+    def get_state(self) -> dict:
+        return {"injected": self.injected, "times": self.times, "events": self.events}
+
+    def set_state(self, state: dict):
+        self.injected = state.get("injected", 0.0)
+        self.times = list(state.get("times", self.times))
+        self.events = list(state.get("events", []))
