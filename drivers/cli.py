@@ -30,6 +30,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="continue from the newest valid restart file in the output folder")
     run.add_argument("--time-limit", type=float, metavar="HOURS",
                      help="stop with a restart file after this much wall-clock time")
+    run.add_argument("--check", action="store_true",
+                     help="check the invariants (finite fields, floors, h range, box) every step")
 
     sub.add_parser("schemes", help="list the registered hydro schemes and their parameters")
 

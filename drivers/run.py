@@ -39,6 +39,9 @@ def run_command(args) -> int:
     out = Path(args.output_dir) if args.output_dir else Path("output") / Path(args.scene).stem
     sim = Simulation(scene, out, overwrite=args.overwrite, progress=not args.no_progress)
     sim.time_limit_hours = args.time_limit or 0.0
+    if args.check:
+        from sphcore.invariants import InvariantChecker
+        sim.invariants = InvariantChecker()
     p = sim.particles
     print(f"sph: scene {args.scene}: {p.n} gas particles in {p.dim}D, scheme {sim.scheme.name}, "
           f"kernel {sim.kernel.name} (N_ngb {sim.kernel.neighbour_number(scene.get('SPH', 'resolution_eta')):.1f}), "

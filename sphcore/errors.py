@@ -1,6 +1,7 @@
 """The errors a user can cause (bad scene, bad ICs, impossible run): reported in one line, no traceback."""
 from .config import ConfigError
 from .initial_conditions import InitialConditionsError
+from .invariants import InvariantViolation
 from .kernels import KernelError
 from .problems import ProblemParameterError, UnknownProblemError
 from .restart import RestartError
@@ -8,5 +9,5 @@ from .scheme import UnknownSchemeError
 from .simulation import RunError
 
 USER_ERRORS = (ConfigError, InitialConditionsError, KernelError, ProblemParameterError,
-               UnknownProblemError, UnknownSchemeError, RunError, RestartError, FileExistsError, FileNotFoundError,
+               UnknownProblemError, UnknownSchemeError, RunError, RestartError, InvariantViolation, FileExistsError, FileNotFoundError,
                FloatingPointError)

@@ -136,6 +136,7 @@ class Simulation:
         self._wall_before = 0.0
         self._last_restart_wall = 0.0
         self._overwrite_from = None
+        self.invariants = None          # an InvariantChecker in check mode
         self.limiter = ti["time_step_limiter"] and not self.global_timestep
 
     # -- outputs ---------------------------------------------------------------------------------
@@ -155,6 +156,14 @@ class Simulation:
         for effect in self.effects:
             stats.update(effect.statistics(self))
         return stats
+
+    def write_crash_snapshot(self) -> Path:
+        """The particles as they are (bad values included), for diagnosis; never a normal snapshot name."""
+        path = self.output_dir / f"crash_{self.step:06d}.hdf5"
+        write_snapshot(path, self.particles, time=self.t_drifted, step=self.step, units=self.units,
+                       parameters=self.scene.sections, hydro_scheme=self.hydro_scheme_attributes(),
+                       run_name=Path(self.scene.path).stem, overwrite=True)
+        return path
 
     def write_snapshot(self, index: int, t: float):
         snap = self.scene.sections["Snapshots"]
@@ -345,6 +354,9 @@ class Simulation:
         self._after_force(active)
         self.updates = 0
         self._start_steps(active, self._apply_feedback())
+        if self.invariants is not None:
+            self.invariants.start(self)
+            self.invariants.check(self)
 
     def next_step_end(self) -> int:
         """ti_end_min: the earliest end of any particle's current step."""
@@ -372,7 +384,10 @@ class Simulation:
         t_prev = tl.time(self.ti_current)
         self.ti_current = ti_next
         self.step += 1
-        self._check_finite()
+        if self.invariants is not None:
+            self.invariants.check(self)
+        else:
+            self._check_finite()
         for effect in self.effects:
             effect.feedback(self, t_prev, tl.time(ti_next))
         flagged = self._apply_feedback()
