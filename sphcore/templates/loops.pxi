@@ -246,7 +246,7 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
             raise RuntimeError(
                 f"smoothing-length iteration did not converge after {x.cp.max_iterations} iterations "
                 f"for {todo.size} particle(s); ids {ids}, h {state.particles.h[todo[:10]].tolist()}, "
-                f"n {state.particles.n[todo[:10]].tolist()}")
+                f"n {state.particles['n'][todo[:10]].tolist()}")
     with nogil:
         for k in prange(n_act, schedule="static"):
             scheme_prepare_after_density(x, act[k])

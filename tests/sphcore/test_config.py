@@ -356,7 +356,7 @@ BAD_PATCH = [  # (id, patch of GOOD, expected message after the path)
     ("unknown-section-wrong-case", {"sph": {}},
      r": unknown section 'sph' \(did you mean 'SPH'\?\)"),
     ("unknown-section-far", {"Wibble": {}},
-     r": unknown section 'Wibble' \(sections used here: InternalUnitSystem, .*Scheme, Cooling, Feedback, ExternalPotential\)"),
+     r": unknown section 'Wibble' \(sections used here: InternalUnitSystem, .*Scheme, Restarts, Cooling, Feedback, ExternalPotential\)"),
     ("unknown-key-near-miss", {"SPH:resolution_etta": 1.2},
      r": SPH: unknown key 'resolution_etta' \(did you mean 'resolution_eta'\?\)"),
     ("unknown-key-far", {"SPH:zzz": 1},
@@ -527,7 +527,7 @@ def test_scheme_may_not_redefine_builtin_sph_keys(write):
 def test_schema_section_names_are_swift_names():
     """The sections used here are SWIFT's names plus our Scheme, and none is also 'unsimulated'."""
     assert list(SECTIONS) == ["InternalUnitSystem", "TimeIntegration", "Snapshots", "Statistics",
-                              "SPH", "InitialConditions", "Scheme"]
+                              "SPH", "InitialConditions", "Scheme", "Restarts"]
     assert not set(SECTIONS) & SWIFT_UNSIMULATED_SECTIONS
 
 
