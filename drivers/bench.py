@@ -20,6 +20,7 @@ from sphcore.scheme import get_scheme
 from sphcore.simulation import Simulation
 
 SCENE = Path(__file__).resolve().parent.parent / "configs" / "sod_shock_3d.yml"
+SEDOV = Path(__file__).resolve().parent.parent / "configs" / "sedov_3d.yml"
 
 
 def _sod(scheme: str, resolution: int, out: Path) -> Simulation:
@@ -65,6 +66,19 @@ def neighbour_search(sim: Simulation, repeats: int = 3) -> dict:
             "pairs_ours": pairs_ours, "pairs_ckdtree": pairs_kd}
 
 
+def sedov_steps(scheme: str, out: Path, resolution: int) -> list:
+    """3D Sedov to t = 0.05 with individual and with global time-steps: the saving of individual steps."""
+    rows = []
+    for mode, over in (("individual", []), ("global", ["TimeIntegration:global_timestep=1"])):
+        scene = load_scene(str(SEDOV), [f"InitialConditions:resolution={resolution}", *over], scheme,
+                           scheme_lookup=get_scheme, problem_lookup=get_problem)
+        sim = Simulation(scene, out / f"sedov_{scheme}_{mode}", overwrite=True, progress=False)
+        s = sim.run()
+        rows.append((scheme, mode, sim.particles.n, s["steps"], s["updates"], s["wall_time"],
+                     s["updates_per_second"]))
+    return rows
+
+
 def bench_command(args) -> int:
     schemes = [s for s in args.schemes.split(",") if s]
     resolutions = [int(r) for r in args.resolutions.split(",") if r]
@@ -107,6 +121,12 @@ def bench_command(args) -> int:
                       f"median of 3: ours {ns['ours']:.3f} s ({ns['pairs_ours']} pairs, tree built separately), "
                       f"cKDTree build + query_ball_point {ns['ckdtree']:.3f} s ({ns['pairs_ckdtree']} pairs): "
                       f"ours {ns['ckdtree'] / ns['ours']:.2f}x faster"]
+        extra += ["", f"3D Sedov (resolution {args.sedov_resolution}) to t = 0.05, {max(threads)} thread(s):", "",
+                  "| scheme | time-steps | particles | steps | particle-updates | wall [s] | updates/s |",
+                  "|---|---|---|---|---|---|---|"]
+        for scheme in schemes:
+            for row in sedov_steps(scheme, Path(tmp), args.sedov_resolution):
+                extra.append("| {} | {} | {} | {} | {} | {:.2f} | {:.3g} |".format(*row))
     print("\n".join(extra))
     if args.output:
         Path(args.output).write_text("\n".join(lines + extra) + "\n")

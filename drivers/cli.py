@@ -65,10 +65,12 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--force", action="store_true", help="rerun every combination, ignoring the cache")
 
     bench = sub.add_parser("bench", help="measure particle-updates per second and the neighbour search")
-    bench.add_argument("--schemes", default="traditional", help="comma-separated scheme names")
+    bench.add_argument("--schemes", default="traditional,sphenix,anarchy-pe", help="comma-separated scheme names")
     bench.add_argument("--resolutions", default="32,64", help="3D Sod resolutions (particles per tile side)")
     bench.add_argument("--threads", default="1,2", help="comma-separated thread counts")
     bench.add_argument("--steps", type=int, default=5, help="timed steps per configuration")
+    bench.add_argument("--sedov-resolution", type=int, default=32, help="3D Sedov resolution for the "
+                       "individual vs global time-step comparison")
     bench.add_argument("--output", help="also write the report (Markdown) to this file")
     return parser
 

@@ -5,6 +5,11 @@ import numpy as np
 cnp.import_array()
 
 
+def core_abi_version():
+    """Layout version of the core's C structs, compiled into every scheme plugin."""
+    return CORE_ABI_VERSION
+
+
 cdef double* field_ptr(object particles, str name, int components) except NULL:
     """Pointer to a float64 field after checking dtype, shape and contiguity."""
     arr = particles[name]

@@ -23,6 +23,7 @@ from .kernels import KernelFunction
 from .neighbours import Tree, morton_order
 from .particles import ParticleSet
 from .restart import read_restart, write_restart
+from .run_errors import RunError
 from .run_files import StatisticsFile, TimestepsFile, compute_statistics
 from .scheme import get_scheme
 from .snapshot import snapshot_name, write_snapshot
@@ -32,10 +33,6 @@ from .units import UnitSystem, mean_molecular_weight
 
 #: Steps between Morton re-sorts of the particles; the tree is refitted on the other steps.
 REBUILD_EVERY = 8
-
-
-class RunError(RuntimeError):
-    """A run that cannot continue (non-finite values, a time-step below dt_min, ...)."""
 
 
 def load_initial_conditions(scene, units: UnitSystem):

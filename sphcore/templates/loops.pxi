@@ -30,7 +30,8 @@ from libc.stdlib cimport free, malloc
 cimport numpy as cnp
 import numpy as np
 
-from sphcore.core_fields cimport CoreFields, CoreParams, fill_core_fields
+from sphcore.core_fields cimport CORE_ABI_VERSION, CoreFields, CoreParams, fill_core_fields
+from sphcore.core_fields import core_abi_version
 from sphcore.kernels cimport Kernel, KernelFunction, kernel_deval, pow_dim, dmax as fmax, dmin as fmin
 from sphcore.neighbours cimport (IntBuffer, Tree, TreeData, TreeNode, buffer_free, buffer_init,
                                  collect_candidates, nearest_image, point_box_distance2)
@@ -51,6 +52,9 @@ cdef class SchemeState:
 
     def __init__(self, particles, KernelFunction kernel, dict core_params, dict scheme_params,
                  double gamma):
+        if CORE_ABI_VERSION != core_abi_version():
+            raise ImportError(f"this scheme module was compiled against core ABI {CORE_ABI_VERSION}, "
+                              f"the installed core is ABI {core_abi_version()}: rebuild the plugin")
         self.particles = particles
         self.kernel = kernel
         fill_core_fields(&self.x.c, particles, gamma)
@@ -219,7 +223,7 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
     indices), then the scheme's prepare hook. Returns the number of iterations used; raises
     RuntimeError naming the particles that did not converge."""
     cdef Ctx* x = &state.x
-    cdef int n = x.c.n, n_act = active.shape[0], it, k
+    cdef int n = x.c.n, n_act = active.shape[0], k
     pending_arr = np.zeros(n, dtype=np.uint8)
     pending_arr[active] = 1
     left_arr = np.zeros(n)
@@ -229,28 +233,28 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
     cdef int[::1] act = active
     cdef int[::1] leaves
     refit(state, tree)
-    for it in range(x.cp.max_iterations):
-        todo = np.flatnonzero(pending_arr)
-        if todo.size == 0:
-            break
+    cdef int passes = 0
+    todo = np.flatnonzero(pending_arr)
+    while todo.size and passes < x.cp.max_iterations:
         leaves = active_groups(tree, todo)
         with nogil:
             if density_pass(x, &tree.data, &leaves[0], leaves.shape[0], &pending[0],
                             &left[0], &right[0]) != 0:
                 with gil:
                     raise MemoryError("density loop: out of memory for neighbour candidates")
-    else:
+        passes += 1
         todo = np.flatnonzero(pending_arr)
-        if todo.size:
-            ids = state.particles.ids[todo[:10]].tolist()
-            raise RuntimeError(
-                f"smoothing-length iteration did not converge after {x.cp.max_iterations} iterations "
-                f"for {todo.size} particle(s); ids {ids}, h {state.particles.h[todo[:10]].tolist()}, "
-                f"n {state.particles['n'][todo[:10]].tolist()}")
+    if todo.size:
+        from sphcore.run_errors import SmoothingLengthError
+        ids = state.particles.ids[todo[:10]].tolist()
+        raise SmoothingLengthError(
+            f"smoothing-length iteration did not converge after {x.cp.max_iterations} iterations "
+            f"for {todo.size} particle(s); ids {ids}, h {state.particles.h[todo[:10]].tolist()}, "
+            f"n {state.particles['n'][todo[:10]].tolist()} (raise SPH:max_ghost_iterations or check the ICs)")
     with nogil:
         for k in prange(n_act, schedule="static"):
             scheme_prepare_after_density(x, act[k])
-    return it + 1
+    return passes
 
 
 # ------------------------------------------------------------------------------------------------

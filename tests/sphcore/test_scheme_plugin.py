@@ -1,0 +1,160 @@
+"""A hydro scheme from a separate package plugs in with no edit to sphcore/, schemes/ or drivers/.
+
+``tests/toy_scheme/`` is a complete plugin: a setuptools/Cython project whose ``toy_sph/hydro.pyx``
+instantiates ``sphcore/templates/loops.pxi`` with its own hooks (pressure-only SPH: the core's
+density sums and h iteration, its own force pair, no viscosity) and registers ``toy`` in the
+``sphpkg.schemes`` entry-point group. It is built against the installed sphcore (the ``.pxd`` and
+``.pxi`` files are found below sphcore's parent folder), so it is pip-installed without build
+isolation: everything it needs (setuptools, Cython, numpy, sphcore) is already installed, and the
+test needs no network. The plugin is uninstalled at the end.
+"""
+import importlib
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sphcore
+from sphcore.config import ConfigWarning, load_scene
+from sphcore.problems import get_problem, sod_shock
+from sphcore.run_files import compute_statistics
+from sphcore.scheme import Scheme, _builtin_schemes, get_scheme, registry
+from sphcore.simulation import Simulation
+from sphcore.snapshot import read_snapshot
+
+TOY_DIR = Path(__file__).resolve().parents[1] / "toy_scheme"
+REPO = Path(__file__).resolve().parents[2]
+SCENE_1D = REPO / "configs" / "sod_shock_1d.yml"
+DIST = "toy-sph"
+
+
+def pip(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "pip", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+class Plugin:
+    """The installed toy plugin (uninstall() is idempotent)."""
+
+    def __init__(self):
+        self.installed = False
+
+    def install(self, src: Path):
+        if pip("--version").returncode != 0:
+            pytest.skip(f"pip is not available for {sys.executable}: cannot install the toy plugin")
+        missing = [m for m in ("setuptools", "Cython", "numpy") if importlib.util.find_spec(m) is None]
+        if missing:
+            # the plugin compiles against the *installed* sphcore, so it cannot be built in an isolated
+            # build environment (which would not have sphcore): its build deps must be installed here
+            pytest.skip(f"{', '.join(missing)} not installed in this environment; the toy plugin is built "
+                        "without build isolation against the installed sphcore (pip install cython setuptools)")
+        # offline: every build requirement is already in this environment
+        res = pip("install", "--no-build-isolation", "--no-deps", "-q", str(src))
+        assert res.returncode == 0, f"pip install of the toy plugin failed:\n{res.stdout}\n{res.stderr}"
+        self.installed = True
+        importlib.invalidate_caches()
+
+    def uninstall(self):
+        if self.installed:
+            res = pip("uninstall", "-y", "-q", DIST)
+            assert res.returncode == 0, f"pip uninstall failed:\n{res.stdout}\n{res.stderr}"
+            self.installed = False
+            importlib.invalidate_caches()
+
+
+@pytest.fixture(scope="module")
+def plugin(tmp_path_factory):
+    # build from a copy: pip/setuptools/Cython write build/, *.egg-info and hydro.c beside the sources
+    src = tmp_path_factory.mktemp("toy") / "toy_scheme"
+    shutil.copytree(TOY_DIR, src, ignore=shutil.ignore_patterns("build", "*.egg-info", "*.c", "*.so"))
+    p = Plugin()
+    try:
+        p.install(src)
+        yield p
+    finally:
+        p.uninstall()
+
+
+def test_toy_package_layout():
+    """The plugin is a standalone project: pyproject with a Cython build requirement and the entry
+    point, setup.py taking the include path from the installed sphcore, and a hydro.pyx that
+    includes the core's loop template."""
+    pyproject = (TOY_DIR / "pyproject.toml").read_text()
+    assert 'requires = ["setuptools>=61", "cython>=3", "numpy"]' in pyproject
+    assert '[project.entry-points."sphpkg.schemes"]' in pyproject and 'toy = "toy_sph:SCHEME"' in pyproject
+    setup = (TOY_DIR / "setup.py").read_text()
+    assert "os.path.dirname(os.path.dirname(os.path.abspath(sphcore.__file__)))" in setup
+    assert "include_path=[CORE_PARENT]" in setup and "numpy.get_include()" in setup
+    assert 'include "sphcore/templates/loops.pxi"' in (TOY_DIR / "toy_sph" / "hydro.pyx").read_text()
+    # the core ships what a plugin compiles against
+    core = Path(sphcore.__file__).parent
+    for name in ("templates/loops.pxi", "templates/context.pxi", "core_fields.pxd", "kernels.pxd",
+                 "neighbours.pxd", "sph_common.pxd"):
+        assert (core / name).is_file(), name
+
+
+def test_registry_lists_the_plugin(plugin):
+    """After installation the registry holds "toy" (from the entry point, not from schemes/), next to
+    the built-in schemes; its compiled module lives outside the core's folders."""
+    schemes = registry()
+    assert "toy" in schemes and "traditional" in schemes
+    toy = schemes["toy"]
+    assert isinstance(toy, Scheme) and toy.module == "toy_sph.hydro" and toy.loops == ("density", "force")
+    assert "toy" not in _builtin_schemes()
+    compiled = Path(toy.compiled().__file__).resolve()
+    assert compiled.suffix in (".so", ".pyd")
+    for folder in ("sphcore", "schemes", "drivers"):
+        assert not compiled.is_relative_to(REPO / folder)
+    assert get_scheme("toy") == toy
+
+
+def test_sph_schemes_command_lists_the_plugin(plugin):
+    """`sph schemes` (run as a fresh interpreter, so entry points are discovered from scratch)
+    prints the toy scheme and its description."""
+    res = subprocess.run([sys.executable, "-m", "drivers.cli", "schemes"], capture_output=True, text=True,
+                         cwd=REPO, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert "toy: toy plugin: pressure-only SPH" in res.stdout
+    assert "traditional:" in res.stdout
+
+
+def test_sod_runs_with_the_plugin(plugin, tmp_path):
+    """A 1D Sod scene (resolution 200) runs with --scheme toy to t_end = 0.2 and writes its snapshots,
+    recording the scheme. The toy is a real hydro scheme: momentum is conserved to round-off
+    (antisymmetric pair force; measured 1e-16), total energy to 1e-3 (measured 2.6e-5: KDK error only),
+    and the profile is a Sod solution, if a noisy one without viscosity (measured windowed L1_rho 0.023,
+    L1_v 0.057, against 0.017 and 0.028 for traditional SPH; asserted < 0.04 and < 0.1)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConfigWarning)
+        scene = load_scene(SCENE_1D, ["InitialConditions:resolution=200"], scheme="toy",
+                           scheme_lookup=get_scheme, problem_lookup=get_problem)
+    assert scene.scheme_name == "toy"
+    sim = Simulation(scene, tmp_path, overwrite=True, progress=False)
+    p = sim.particles
+    E0 = float(np.sum(p.m * p.u))
+    summary = sim.run()
+    assert summary["time"] == pytest.approx(0.2, rel=1e-12)
+    assert len(summary["snapshots"]) == 2 and all(os.path.isfile(s) for s in summary["snapshots"])
+    snap = read_snapshot(summary["snapshots"][-1])
+    assert snap["hydro_scheme"]["Scheme"] == "toy"
+    assert snap["header"]["Time"] == pytest.approx(0.2, rel=1e-12)
+    assert "InternalEnergyRates" in snap["fields"]
+    st = compute_statistics(p)
+    assert abs(st["mom"][0]) < 1e-12 * np.sum(p.m * np.abs(p.v[:, 0]))
+    assert abs(st["E_kin"] + st["E_int"] - E0) / E0 < 1e-3
+    err = sod_shock.error_metrics(dict(x=p.x, v=p.v, rho=p.rho, P=p.P, u=p.u, h=p.h), summary["time"], dim=1)
+    assert err["L1_rho"] < 0.04 and err["L1_v"] < 0.1, err
+
+
+def test_uninstall_removes_the_scheme(plugin):
+    """pip uninstall takes the scheme out of the registry again (last test of the module)."""
+    plugin.uninstall()
+    assert "toy" not in registry()
+    with pytest.raises(KeyError, match="unknown scheme 'toy'"):
+        get_scheme("toy")
