@@ -129,3 +129,24 @@ def test_feedback_wakes_and_synchronises_inactive_particles(tmp_path):
     assert sim.limited > 0
     injected = m * (1e4 - 1.0) * u_old
     assert energy(sim) - energy(ref) == pytest.approx(injected, rel=1e-9)
+
+
+@pytest.mark.parametrize("scheme,energy_tolerance", [("traditional", 1e-2), ("sphenix", 1e-2), ("anarchy-pe", 0.3)])
+def test_every_scheme_runs_sedov_with_individual_steps(tmp_path, scheme, energy_tolerance):
+    """Each scheme runs the 3D Sedov blast (resolution 16) with individual steps by default: fewer
+    particle-updates than steps x particles, the shock where the similarity solution puts it to
+    within 2 bins of the profile (0.02; at 1024 particles the shell is ~2 h wide), and total energy
+    within 1% for the density-energy schemes. ANARCHY-PE loses energy here (measured 23% with
+    individual steps, 17% global): its dissipation is converted to dA/dt at fixed rhobar, but rhobar
+    of every neighbour depends on the particle's A (weights A^(1/gamma)), so the energy implied by
+    (A, rhobar) is not conserved when A changes; without conduction the loss is 2%, without any
+    dissipation 0.2%. The bound keeps that documented weakness visible without hiding a larger one."""
+    sim = Simulation(scene("configs/sedov_3d.yml", "InitialConditions:resolution=16", scheme=scheme),
+                     tmp_path, progress=False)
+    summary = sim.run()
+    assert not sim.global_timestep and sim.limiter
+    assert summary["updates"] < 0.8 * summary["steps"] * sim.particles.n
+    p = sim.particles
+    m = sedov_blast.error_metrics(dict(x=p.x, v=p.v, rho=p.rho, P=p.P, u=p.u, h=p.h), summary["time"], dim=3)
+    assert abs(m["r_shock"] - m["r_shock_exact"]) < 0.02 + 1.5 * m["h_shell"]
+    assert abs(energy(sim) - 1.0) < energy_tolerance

@@ -50,20 +50,21 @@ def assert_identical(a, b):
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     out = tmp_path_factory.mktemp("reference")
-    r = sph("run", SCENE, "--output-dir", str(out), *COMMON)
+    r = sph("run", SCENE, "--output-dir", str(out), *COMMON, "--threads", "1")
     assert r.returncode == 0, r.stderr
     return out
 
 
 def test_sigkill_at_random_steps_then_restart_is_bit_identical(tmp_path, reference):
     """Killed (SIGKILL) three times at random steps past a checkpoint, then restarted each time:
-    every snapshot and statistics.txt equal the uninterrupted run's bit for bit. One-sided loops
-    sum each particle's neighbours in tree order, and the tree is rebuilt from the stored Morton
-    keys, so no summation order changes across a restart or a thread count."""
+    every snapshot and statistics.txt equal the uninterrupted run's bit for bit, although the
+    reference ran on 1 thread and this one on 2. One-sided loops sum each particle's neighbours in
+    tree order, and the tree is rebuilt from the stored Morton keys, so no summation order changes
+    across a restart or a thread count."""
     rng = np.random.default_rng(7)
     out = tmp_path / "killed"
     kills = 0
-    args = ["run", SCENE, "--output-dir", str(out), *COMMON]
+    args = ["run", SCENE, "--output-dir", str(out), *COMMON, "--threads", "2"]
     proc = start(*args)
     while True:
         target = steps_done(out) + int(rng.integers(45, 160))
