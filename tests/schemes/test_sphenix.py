@@ -457,3 +457,49 @@ def test_sod_individual_steps(sod, tmp_path):
     assert metrics["contact_blip"] < 0.85 * sod["traditional", 800][0]["contact_blip"]
     E0 = (sim.ics.m * sim.ics.u).sum()
     assert abs(E - E0) / E0 < 5e-4
+
+
+# ---------------------------------------------------------------------------------------------
+# Sedov 3D: the similarity solution, energy, and the diffusion limiter in the shock
+
+@pytest.fixture(scope="module")
+def sedov_sphenix(tmp_path_factory):
+    """configs/sedov_3d_sphenix.yml at resolution 24 (3456 particles) with the limiter on and off."""
+    from sphcore.problems import sedov_blast
+    from sphcore.run_files import compute_statistics
+
+    out = {}
+    for name, over in (("limiter", []), ("no_limiter", ["SPH:diffusion_limiter=0"])):
+        scene = load_scene("configs/sedov_3d_sphenix.yml", ["InitialConditions:resolution=24", *over],
+                           scheme_lookup=get_scheme, problem_lookup=get_problem)
+        sim = Simulation(scene, tmp_path_factory.mktemp(name), progress=False)
+        summary = sim.run()
+        p = sim.particles
+        m = sedov_blast.error_metrics(dict(x=p.x, v=p.v, rho=p.rho, P=p.P, u=p.u, h=p.h), summary["time"], dim=3)
+        r = np.linalg.norm(p.x - 0.5, axis=1)
+        shell = (r > m["r_shock"] - 2 * m["h_shell"]) & (r < m["r_shock"] + m["h_shell"])
+        s = compute_statistics(p)
+        out[name] = dict(metrics=m, alpha_D=p.alpha_D[shell].copy(), alpha_V=p.alpha_V[shell].copy(),
+                         energy=s["E_kin"] + s["E_int"])
+    return out
+
+
+def test_sedov_shock_radius_shell_density_and_energy(sedov_sphenix):
+    """The shock sits at the similarity radius r_s(0.05) = 0.3475 within 1.5 h of the shell (the
+    spec's criterion; the density peak of a 24^3 lattice is smeared over ~2 h), the shell density
+    L1 is below 0.45 (measured 0.39 at 32^3, the spec's 0.2 < r < 0.45 window) and the total energy
+    is conserved to 1e-3 (measured 7e-4 at 32^3 with individual steps and the limiter)."""
+    m = sedov_sphenix["limiter"]["metrics"]
+    assert abs(m["r_shock"] - m["r_shock_exact"]) < 1.5 * m["h_shell"]
+    assert m["L1_rho"] < 0.45
+    assert abs(sedov_sphenix["limiter"]["energy"] - 1.0) < 1e-3
+
+
+def test_diffusion_limiter_keeps_alpha_D_off_in_the_shock(sedov_sphenix):
+    """In the shocked shell alpha_V is near alpha_V,max = 2, so the limiter caps alpha_D at
+    alpha_D,max (1 - alpha_V/2) ~ 0 (measured mean 4e-6); with the limiter off the same shell
+    conducts (measured mean 0.66)."""
+    on, off = sedov_sphenix["limiter"], sedov_sphenix["no_limiter"]
+    assert on["alpha_V"].mean() > 1.5
+    assert on["alpha_D"].mean() < 1e-3
+    assert off["alpha_D"].mean() > 0.3
