@@ -86,6 +86,19 @@ def write_ic_file(path, ics: InitialConditions, *, units: UnitSystem | None = No
             gas.create_dataset(names[0], data=getattr(ics, field))
 
 
+def _header_int(header, key: str, src: str, index: int = 0) -> int:
+    """An integer Header attribute (first or given element), or a one-line error naming it."""
+    values = np.ravel(np.asarray(header[key]))
+    try:
+        value = float(values[index])
+    except (IndexError, TypeError, ValueError):
+        raise InitialConditionsError(f"{src}: attribute 'Header/{key}' has no usable value at index {index}; "
+                                     f"expected an integer") from None
+    if not np.isfinite(value) or value != int(value) or abs(value) > 2 ** 62:
+        raise InitialConditionsError(f"{src}: attribute 'Header/{key}' = {value!r} is not an integer")
+    return int(value)
+
+
 def _read(f, src, dim, periodic, units, h_scaling) -> InitialConditions:
     for group, what in (("Header", "BoxSize and NumPart_Total"), ("PartType0", "the gas particles")):
         if group not in f:
@@ -101,17 +114,19 @@ def _read(f, src, dim, periodic, units, h_scaling) -> InitialConditions:
         raise InitialConditionsError(f"{src}: 'Header/BoxSize' has {box.size} values; give 1 (cubic) or 3")
     box = np.broadcast_to(box, (3,)).copy()
 
-    file_dim = int(np.ravel(header["Dimension"])[0]) if "Dimension" in header else None
+    file_dim = _header_int(header, "Dimension", src) if "Dimension" in header else None
+    if file_dim is not None and file_dim not in (1, 2, 3):
+        raise InitialConditionsError(f"{src}: 'Header/Dimension' is {file_dim}; it must be 1, 2 or 3")
     if dim is not None and file_dim is not None and dim != file_dim:
         raise InitialConditionsError(f"{src}: 'Header/Dimension' is {file_dim} but the run is {dim}D; "
                                      f"fix the file or the run's dimension")
     dim = dim or file_dim or 3
 
-    if "Flag_Entropy_ICs" in header and np.ravel(header["Flag_Entropy_ICs"])[0]:
+    if "Flag_Entropy_ICs" in header and _header_int(header, "Flag_Entropy_ICs", src):
         raise InitialConditionsError(f"{src}: entropy ICs are not supported yet ('Header/Flag_Entropy_ICs' "
                                      f"is 1); store specific internal energies in PartType0/InternalEnergy "
                                      f"and set the flag to 0")
-    if "NumFilesPerSnapshot" in header and int(np.ravel(header["NumFilesPerSnapshot"])[0]) > 1:
+    if "NumFilesPerSnapshot" in header and _header_int(header, "NumFilesPerSnapshot", src) > 1:
         raise InitialConditionsError(f"{src}: ICs split over several files are not supported "
                                      f"('Header/NumFilesPerSnapshot' > 1); merge them into one file")
 
@@ -120,14 +135,16 @@ def _read(f, src, dim, periodic, units, h_scaling) -> InitialConditions:
         raise InitialConditionsError(f"{src}: dataset 'PartType0/Coordinates' is missing; positions are required")
     n = gas["Coordinates"].shape[0] if gas["Coordinates"].ndim else 0
     if "NumPart_Total" in header:
-        total = int(np.ravel(header["NumPart_Total"])[0])
+        total = _header_int(header, "NumPart_Total", src)
         if "NumPart_Total_HighWord" in header:
-            total += int(np.ravel(header["NumPart_Total_HighWord"])[0]) << 32
+            total += _header_int(header, "NumPart_Total_HighWord", src) << 32
         if total != n:
             raise InitialConditionsError(f"{src}: 'Header/NumPart_Total[0]' says {total} gas particles but "
                                          f"PartType0/Coordinates has {n}; fix the header count")
 
-    mass_table = np.ravel(header["MassTable"]) if "MassTable" in header else np.zeros(1)
+    mass_table = np.ravel(np.asarray(header["MassTable"], dtype=float)) if "MassTable" in header else np.zeros(1)
+    if mass_table.size == 0:
+        mass_table = np.zeros(1)
     data = {}
     for field, (names, _) in _DATASETS.items():
         name = next((nm for nm in names if nm in gas), None)
