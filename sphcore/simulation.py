@@ -485,7 +485,7 @@ class Simulation:
         self._start = self._last_restart_wall = wallclock.perf_counter()
         bar = _progress_bar(tl.time_end - tl.time_begin, self.progress, tl.time(self.ti_current) - tl.time_begin)
         stopped = None
-        with stats_file, steps_file, _stop_on_signals(self):
+        with stats_file, steps_file, _stop_on_signals(self), _output_errors(self):
             if not resume:
                 self.initialise()
                 self._outputs(tl.time_begin, stats_file, at_start=True)
@@ -536,6 +536,18 @@ class Simulation:
         while self.out_times and self.out_times[0] <= t_now * (1 + eps):
             self.out_times.pop(0)
             self._snapshot(t_now)
+
+
+@contextlib.contextmanager
+def _output_errors(sim):
+    """A failed write (full disk, lost file system) stops the run with one clear message; the last
+    restart file is never touched by a failed write (restart files are replaced by rename)."""
+    try:
+        yield
+    except OSError as exc:
+        folder = sim.restart_folder()
+        raise RunError(f"writing outputs failed at step {sim.step}: {exc}; the newest restart file in "
+                       f"{folder} is intact: free space or fix the file system, then continue with --restart") from exc
 
 
 @contextlib.contextmanager

@@ -133,3 +133,38 @@ def test_no_restart_file_is_a_clear_error(tmp_path):
     r = sph("run", SCENE, "--output-dir", str(tmp_path / "none"), *COMMON, "--restart")
     assert r.returncode == 2
     assert "no usable restart file" in r.stderr
+
+
+def test_write_error_stops_with_restart_intact(tmp_path, monkeypatch):
+    """A write failure (ENOSPC on the third snapshot) stops the run with a RunError naming the
+    restart folder; the restart file written before is intact (its checksum verifies) and a
+    --restart run from it completes."""
+    import errno
+
+    from sphcore import simulation as simmod
+    from sphcore.config import load_scene
+    from sphcore.problems import get_problem
+    from sphcore.restart import read_restart
+    from sphcore.scheme import get_scheme
+
+    scene = load_scene(SCENE, ["Restarts:delta_steps=40", "InitialConditions:resolution=400",
+                               "Snapshots:delta_time=0.05"], scheme_lookup=get_scheme, problem_lookup=get_problem)
+    real = simmod.write_snapshot
+    calls = []
+
+    def failing(path, *args, **kwargs):
+        calls.append(path)
+        if len(calls) == 3:
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real(path, *args, **kwargs)
+
+    monkeypatch.setattr(simmod, "write_snapshot", failing)
+    sim = simmod.Simulation(scene, tmp_path, progress=False)
+    with pytest.raises(simmod.RunError, match="No space left on device.*restart"):
+        sim.run()
+    arrays, state, path = read_restart(tmp_path / "restart", "swift")
+    assert state["step"] > 0
+    monkeypatch.setattr(simmod, "write_snapshot", real)
+    resumed = simmod.Simulation(scene, tmp_path, progress=False)
+    summary = resumed.run(resume=True)
+    assert summary["time"] == pytest.approx(0.2)
