@@ -350,6 +350,9 @@ class Simulation:
         self._hydro_loops(active)
         self._after_force(active)
         self.updates = 0
+        t0 = self.timeline.time_begin
+        for effect in self.effects:
+            effect.feedback(self, t0, t0)
         self._start_steps(active, self._apply_feedback())
         if self.invariants is not None:
             self.invariants.start(self)

@@ -81,7 +81,8 @@ class Cooling(Effect):
         self.calls += 1
         p = sim.particles
         u_full = sim.hydro.full_energy(active)        # at mid-step, before kick2
-        du = np.where(u_full > self.u_floor, self.rate(p.u[active], p.rho[active]), 0.0)
+        # gas within round-off of the floor (a derived u, as in pressure-entropy schemes) is at the floor
+        du = np.where(u_full > self.u_floor * (1 + 1e-9), self.rate(p.u[active], p.rho[active]), 0.0)
         half = 0.5 * dti_of_bin(p.time_bin[active]) * sim.timeline.time_base
         du_hydro = sim.hydro.energy_rate(active)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -96,7 +97,8 @@ class Cooling(Effect):
         m, du = sim.particles.m[idx], sim.particles.du_dt_cool[idx]
         loss = -du * dt
         forward = dt > 0
-        room = np.maximum(sim.hydro.full_energy(idx) - self.u_floor, 0.0)
+        du_hydro = sim.hydro.energy_rate(idx) - du
+        room = np.maximum(sim.hydro.full_energy(idx) + du_hydro * dt - self.u_floor, 0.0)
         loss = np.where(forward, np.minimum(loss, room), loss)
         self.radiated += float(np.sum(m * loss))
 
