@@ -31,8 +31,10 @@ from .neighbours import limiter_marks
 from .timeline import MAX_NR_TIMESTEPS, TimeLine, constrain_bins, dti_of_bin, max_active_bin
 from .units import UnitSystem, mean_molecular_weight
 
-#: Steps between Morton re-sorts of the particles; the tree is refitted on the other steps.
-REBUILD_EVERY = 8
+#: The particles are re-sorted along the Morton curve (and the tree rebuilt) once the largest drift
+#: since the last sort may exceed this fraction of the smallest smoothing length; on other steps
+#: the tree is only refitted (boxes and H_max), which keeps every query exact but less tight.
+RESORT_DRIFT_FRACTION = 0.5
 
 
 def load_initial_conditions(scene, units: UnitSystem):
@@ -114,7 +116,7 @@ class Simulation:
         scheme_params = {q.name: sph[q.name] for q in self.scheme.parameters}
         self.hydro = self.scheme.bind(p, self.kernel, self.core_params, scheme_params, self.gamma)
         self.tree = None
-        self.steps_since_rebuild = 0
+        self.drift_since_sort = 0.0
         self.timers = {"tree": 0.0, "density": 0.0, "gradient": 0.0, "force": 0.0, "other": 0.0}
         self.updates = 0
         self.step = 0
@@ -180,7 +182,7 @@ class Simulation:
         perm, self.tree_keys = morton_order(p.x, p.box_size, p.periodic, p.dim)
         p.reorder(perm)
         self.tree = Tree(p.x, self.kernel.gamma * p.h, self.tree_keys, p.box_size, p.periodic)
-        self.steps_since_rebuild = 0
+        self.drift_since_sort = 0.0
         self.timers["tree"] += wallclock.perf_counter() - t0
 
     def _hydro_loops(self, active):
@@ -199,6 +201,8 @@ class Simulation:
     def _drift_to(self, t: float):
         dt = t - self.t_drifted
         if dt > 0:
+            v = self.particles.v_full
+            self.drift_since_sort += dt * float(np.sqrt(np.max(np.einsum("ij,ij->i", v, v))))
             self.hydro.drift(dt)
             self.t_drifted = t
 
@@ -370,9 +374,8 @@ class Simulation:
         tl = self.timeline
         ti_next = self.next_step_end()
         self._drift_to(tl.time(ti_next))
-        if self.steps_since_rebuild >= REBUILD_EVERY:
+        if self.drift_since_sort > RESORT_DRIFT_FRACTION * p.h.min():
             self._sort_and_build_tree()
-        self.steps_since_rebuild += 1
         dti = dti_of_bin(p.time_bin)
         active = np.flatnonzero(ti_next % dti == 0).astype(np.int32)
         self._hydro_loops(active)
@@ -402,7 +405,7 @@ class Simulation:
 
     def _state(self) -> dict:
         return {"ti_current": self.ti_current, "step": self.step, "t_drifted": self.t_drifted,
-                "steps_since_rebuild": self.steps_since_rebuild, "updates": self.updates,
+                "drift_since_sort": self.drift_since_sort, "updates": self.updates,
                 "limited": self.limited, "synchronised": self.synchronised, "timers": self.timers,
                 "out_times": self.out_times, "stat_times": self.stat_times, "snapshots": self.snapshots,
                 "wall_time": self.wall_time(), "scheme": self.scheme.name, "n": self.particles.n,
@@ -432,7 +435,7 @@ class Simulation:
                 p[key[len("particles."):]] = value
         self.tree_keys = arrays["tree_keys"]
         self.tree = Tree(p.x, self.kernel.gamma * p.h, self.tree_keys, p.box_size, p.periodic)
-        for key in ("ti_current", "step", "t_drifted", "steps_since_rebuild", "updates", "limited",
+        for key in ("ti_current", "step", "t_drifted", "drift_since_sort", "updates", "limited",
                     "synchronised", "timers", "out_times", "stat_times", "snapshots"):
             setattr(self, key, state[key])
         self._wall_before = state["wall_time"]
