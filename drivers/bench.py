@@ -84,7 +84,8 @@ def bench_command(args) -> int:
     resolutions = [int(r) for r in args.resolutions.split(",") if r]
     threads = [int(t) for t in args.threads.split(",") if t] if has_openmp() else [1]
     lines = ["# sph bench", "",
-             f"3D Sod (BCC lattices, {SCENE.name}), global steps, median of {args.steps} steps after start-up.", "",
+             f"3D Sod (BCC lattices, {SCENE.name}, the scene's individual time-steps with the limiter), "
+             f"median of {args.steps} steps after start-up.", "",
              "| scheme | resolution | particles | threads | step [s] | updates/s | tree [s] | density [s] | gradient [s] | force [s] | other [s] |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     print("\n".join(lines), flush=True)

@@ -245,7 +245,12 @@ class Simulation:
         """Wake up neighbours more than 2 bins above a particle starting a step now (section 4.2).
         Returns the inactive particles whose new step starts now (they join kick1)."""
         p = self.particles
-        marks = limiter_marks(self.tree, p.x, self.kernel.gamma * p.h, p.time_bin, starting)
+        # only a particle more than 2 bins below the longest step can mark a neighbour
+        could_mark = starting[p.time_bin[starting].astype(np.int64) + 2 < int(p.time_bin.max())]
+        if could_mark.size == 0:
+            return could_mark
+        marks = limiter_marks(self.tree, p.x, self.kernel.gamma * p.h, p.time_bin,
+                              np.ascontiguousarray(could_mark, dtype=np.int32))
         marked = np.flatnonzero(marks < 127).astype(np.int32)
         if marked.size == 0:
             return marked
