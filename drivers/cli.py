@@ -1,4 +1,4 @@
-"""The `sph` command: run, schemes, plot, bench."""
+"""The `sph` command: run, schemes, plot, compare, check, bench."""
 from __future__ import annotations
 
 import argparse
@@ -60,9 +60,24 @@ def build_parser() -> argparse.ArgumentParser:
                          help="resolution of the profile plot (default: the highest that finished)")
     compare.add_argument("--timeout", type=float, help="kill a run after this many seconds (reported as failed)")
     compare.add_argument("--max-energy-drift", type=float, default=0.05,
-                         help="mark a run unstable when max |E(t)-E(0)|/E(0) exceeds this (default 0.05)")
+                         help="status 'drift' for a run whose max |E(t)-E(0)|/E(0) exceeds this (default 0.05)")
     compare.add_argument("--rerun-failed", action="store_true", help="rerun cached runs that failed")
     compare.add_argument("--force", action="store_true", help="rerun every combination, ignoring the cache")
+
+    check = sub.add_parser("check", help="stability suite: every stress case x scheme in check mode; "
+                                         "report (Markdown, JSON, plots) of finished/invariants/time")
+    check.add_argument("--schemes", help="comma-separated scheme names (default: every registered scheme)")
+    check.add_argument("--quick", action="store_true", help="tiny sizes (seconds per run, for the test suite)")
+    check.add_argument("--output-dir", default="output/check",
+                       help="folder for check.md/.json, the plots and the runs (default: output/check)")
+    check.add_argument("--cases", help="comma-separated case names (default: all; see drivers/check.py)")
+    check.add_argument("--jobs", type=int, default=1, help="runs at the same time (default 1; more disturbs the timings)")
+    check.add_argument("--threads", type=int, help="OpenMP threads of each run (default: OMP_NUM_THREADS or all cores)")
+    check.add_argument("--timeout", type=float, help="seconds before a run is killed and reported "
+                                                     "(default 300 quick, 3600 full)")
+    check.add_argument("--no-tolerances", action="store_true",
+                       help="record the energy and momentum budgets without enforcing them (to re-measure "
+                            "the tolerances); the other invariants still stop a run")
 
     bench = sub.add_parser("bench", help="measure particle-updates per second and the neighbour search")
     bench.add_argument("--schemes", default="traditional,sphenix,anarchy-pe", help="comma-separated scheme names")
@@ -92,6 +107,9 @@ def main(argv=None) -> int:
         if args.command == "compare":
             from drivers.compare import compare_command
             return compare_command(args)
+        if args.command == "check":
+            from drivers.check import check_command
+            return check_command(args)
         if args.command == "bench":
             from drivers.bench import bench_command
             return bench_command(args)

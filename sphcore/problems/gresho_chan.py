@@ -1,5 +1,5 @@
 """Gresho-Chan vortex (spec/problems/gresho_chan.md): generator, the steady exact solution, error
-metrics, plot.
+metrics, radial profiles (for overlays in `sph compare`), plot.
 
 Dimensionless units. Periodic unit box (unit cube in 3D, the flow uniform along z) of gas with
 rho = 1 and gamma = 5/3; a vortex centred on (0.5, 0.5) with the azimuthal velocity
