@@ -38,7 +38,9 @@ class Cooling(Effect):
         ParamSpec("timestep_factor", float, 0.1, "time-step limit factor", minimum=0.0, exclusive_minimum=True),
     )
     fields = (FieldSpec("du_dt_cool", units=SPECIFIC_ENERGY_RATE, snapshot_name="CoolingRates",
-                        description="Radiative cooling rates of the internal energy"),)
+                        description="Radiative cooling rates of the internal energy"),
+              FieldSpec("du_dt_hydro", units=SPECIFIC_ENERGY_RATE,
+                        description="The scheme's own du/dt at the last force loop (energy accounting)"))
 
     def __init__(self, params: dict, sim):
         super().__init__(params, sim)
@@ -85,6 +87,7 @@ class Cooling(Effect):
         du = np.where(u_full > self.u_floor * (1 + 1e-9), self.rate(p.u[active], p.rho[active]), 0.0)
         half = 0.5 * dti_of_bin(p.time_bin[active]) * sim.timeline.time_base
         du_hydro = sim.hydro.energy_rate(active)
+        p.du_dt_hydro[active] = du_hydro
         with np.errstate(divide="ignore", invalid="ignore"):
             limit = np.where(half > 0, (self.u_floor - u_full) / half - du_hydro, -np.inf)
         du = np.where(du < limit, np.minimum(limit, 0.0), du)
@@ -97,8 +100,7 @@ class Cooling(Effect):
         m, du = sim.particles.m[idx], sim.particles.du_dt_cool[idx]
         loss = -du * dt
         forward = dt > 0
-        du_hydro = sim.hydro.energy_rate(idx) - du
-        room = np.maximum(sim.hydro.full_energy(idx) + du_hydro * dt - self.u_floor, 0.0)
+        room = np.maximum(sim.hydro.full_energy(idx) + sim.particles.du_dt_hydro[idx] * dt - self.u_floor, 0.0)
         loss = np.where(forward, np.minimum(loss, room), loss)
         self.radiated += float(np.sum(m * loss))
 
