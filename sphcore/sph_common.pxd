@@ -2,7 +2,7 @@
 # the exponential drift factor. Symbols as in spec/schemes.md.
 from libc.math cimport exp, fabs, sqrt
 from sphcore.core_fields cimport CoreFields
-from sphcore.kernels cimport pow_dim
+from sphcore.kernels cimport Kernel, kernel_dwdu, pow_dim
 
 cdef extern from "float.h":
     double FLT_MIN
@@ -58,3 +58,14 @@ cdef inline double drift_factor(double x) noexcept nogil:
     if fabs(x) < 0.2:
         return 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x / 24.0)))
     return exp(x)
+
+
+cdef inline double pair_dvdr(const CoreFields* c, int i, int j, const double* dx) noexcept nogil:
+    """v_ij . r_ij with the predicted velocities."""
+    return ((c.v[3 * i] - c.v[3 * j]) * dx[0] + (c.v[3 * i + 1] - c.v[3 * j + 1]) * dx[1]
+            + (c.v[3 * i + 2] - c.v[3 * j + 2]) * dx[2])
+
+
+cdef inline double kernel_dr(const Kernel* k, int dim, double r, double h_inv) noexcept nogil:
+    """dW/dr(r, h) = h^-(d+1) Wt'(r/h), for a pair at distance r and 1/h = h_inv."""
+    return kernel_dwdu(k, r * h_inv) * pow_dim(h_inv, dim) * h_inv

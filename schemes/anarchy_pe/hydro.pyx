@@ -24,7 +24,8 @@ Guards added where the formulas would give 0/0 (they do not change any finite re
 from libc.math cimport INFINITY, exp, fabs, pow, sqrt
 from sphcore.core_fields cimport CoreFields, CoreParams, field_ptr
 from sphcore.kernels cimport Kernel, kernel_dwdu, pow_dim, dmax, dmin
-from sphcore.sph_common cimport accumulate_div_curl, balsara, drift_factor, finish_div_curl
+from sphcore.sph_common cimport (accumulate_div_curl, balsara, drift_factor, finish_div_curl, kernel_dr,
+                                 pair_dvdr)
 
 #: alpha_V and alpha_D given to a particle heated by feedback (SWIFT AnarchyPU constants).
 ALPHA_V_FEEDBACK_RESET = 2.0
@@ -265,13 +266,12 @@ cdef inline void scheme_force_pair(Ctx* x, int i, int j, double r, const double*
     cdef CoreFields* c = &x.c
     cdef int d = c.dim
     cdef double hj_inv = 1.0 / c.h[j]
-    cdef double wi_dr = kernel_dwdu(&x.k, r * a.h_inv) * pow_dim(a.h_inv, d) * a.h_inv
-    cdef double wj_dr = kernel_dwdu(&x.k, r * hj_inv) * pow_dim(hj_inv, d) * hj_inv
+    cdef double wi_dr = kernel_dr(&x.k, d, r, a.h_inv)
+    cdef double wj_dr = kernel_dr(&x.k, d, r, hj_inv)
     cdef double r_inv = 1.0 / r if r > 0.0 else 0.0
     cdef double mj = c.m[j]
     cdef double rho_sum = a.rho + c.rho[j]
-    cdef double dvdr = ((c.v[3 * i] - c.v[3 * j]) * dx[0] + (c.v[3 * i + 1] - c.v[3 * j + 1]) * dx[1]
-                        + (c.v[3 * i + 2] - c.v[3 * j + 2]) * dx[2])
+    cdef double dvdr = pair_dvdr(c, i, j, dx)
     cdef double mu = dmin(dvdr, 0.0) * r_inv
     # Hopkins eq. 21: (At_j/At_i) f_ij Pbar_i/rhobar_i^2 = (At_j - F_i/m_j) K_i, f_ij = 1 - F_i/(m_j At_j)
     cdef double P_acc = ((x.s.At[j] - a.F / mj) * a.K * wi_dr
@@ -372,8 +372,7 @@ cdef inline void scheme_gradient_pair(Ctx* x, int i, int j, double r, const doub
     """vsig = max(vsig, c_i + c_j - 3 mu_ij); lap_u += m_j (u_i - u_j) W'_i / (rho_j r)."""
     cdef CoreFields* c = &x.c
     cdef double r_inv = 1.0 / r if r > 0.0 else 0.0
-    cdef double dvdr = ((c.v[3 * i] - c.v[3 * j]) * dx[0] + (c.v[3 * i + 1] - c.v[3 * j + 1]) * dx[1]
-                        + (c.v[3 * i + 2] - c.v[3 * j + 2]) * dx[2])
+    cdef double dvdr = pair_dvdr(c, i, j, dx)
     cdef double vsig = a.c + c.c[j] - x.sp.beta_V * dmin(dvdr, 0.0) * r_inv
     if vsig > a.vsig:
         a.vsig = vsig

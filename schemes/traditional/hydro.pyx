@@ -7,7 +7,7 @@ from libc.math cimport INFINITY, sqrt
 from sphcore.core_fields cimport CoreFields, CoreParams, field_ptr
 from sphcore.kernels cimport Kernel, kernel_dwdu, pow_dim, dmax as fmax, dmin as fmin
 from sphcore.sph_common cimport (accumulate_div_curl, balsara, drift_factor, finish_div_curl,
-                                 grad_h_density_energy, sound_speed)
+                                 grad_h_density_energy, kernel_dr, pair_dvdr, sound_speed)
 
 ctypedef struct SchemeFields:
     double* u_full       # specific internal energy at the last kick [L^2/t^2]
@@ -17,10 +17,6 @@ ctypedef struct SchemeFields:
     double* F            # grad-h term F_i (kernels.md section 6) [M]
     double* B            # alpha * Balsara factor
     double* P_rho2       # P / rho^2, cached for the force loop
-
-ctypedef struct DensityAcc:
-    double div_v         # sum m_j (v_ij . r_ij) W'_i / r, kernel units
-    double curl_v[3]
 
 ctypedef struct ForceAcc:
     double a[3]
@@ -39,6 +35,7 @@ ctypedef struct SchemeParams:
     double beta_V        # signal-velocity coefficient (3)
 
 include "sphcore/templates/context.pxi"
+include "sphcore/templates/div_curl_density.pxi"
 
 
 cdef int scheme_fill_fields(SchemeFields* s, object p) except -1:
@@ -67,36 +64,8 @@ cdef inline void set_pressure(Ctx* x, int i) noexcept nogil:
 
 # density loop ------------------------------------------------------------------------------------
 
-cdef inline void scheme_density_init(Ctx* x, int i, DensityAcc* a) noexcept nogil:
-    a.div_v = 0.0
-    a.curl_v[0] = 0.0
-    a.curl_v[1] = 0.0
-    a.curl_v[2] = 0.0
-
-
-cdef inline void scheme_density_pair(Ctx* x, int i, int j, double r, const double* dx,
-                                     double wi, double wi_du, DensityAcc* a) noexcept nogil:
-    accumulate_div_curl(&x.c, i, j, r, dx, wi_du, &a.div_v, a.curl_v)
-
-
-cdef inline void scheme_end_density(Ctx* x, int i, DensityAcc* a) noexcept nogil:
-    finish_div_curl(&x.c, i, &a.div_v, a.curl_v)
-    x.s.div_v[i] = a.div_v
-    x.s.curl_v[3 * i] = a.curl_v[0]
-    x.s.curl_v[3 * i + 1] = a.curl_v[1]
-    x.s.curl_v[3 * i + 2] = a.curl_v[2]
-
-
 cdef inline void scheme_no_neighbours(Ctx* x, int i) noexcept nogil:
-    cdef double hd_inv = 1.0 / pow_dim(x.c.h[i], x.c.dim)
-    x.c.rho[i] = x.c.m[i] * x.k.w_root * hd_inv
-    x.c.wcount[i] = x.k.w_root * hd_inv
-    x.c.rho_dh[i] = 0.0
-    x.c.wcount_dh[i] = 0.0
-    x.s.div_v[i] = 0.0
-    x.s.curl_v[3 * i] = 0.0
-    x.s.curl_v[3 * i + 1] = 0.0
-    x.s.curl_v[3 * i + 2] = 0.0
+    no_neighbour_densities(x, i)
 
 
 cdef inline void scheme_prepare_after_density(Ctx* x, int i) noexcept nogil:
@@ -130,14 +99,13 @@ cdef inline void scheme_force_pair(Ctx* x, int i, int j, double r, const double*
     cdef CoreFields* c = &x.c
     cdef int d = c.dim
     cdef double hj_inv = 1.0 / c.h[j]
-    cdef double wi_dr = kernel_dwdu(&x.k, r * a.h_inv) * pow_dim(a.h_inv, d) * a.h_inv
-    cdef double wj_dr = kernel_dwdu(&x.k, r * hj_inv) * pow_dim(hj_inv, d) * hj_inv
+    cdef double wi_dr = kernel_dr(&x.k, d, r, a.h_inv)
+    cdef double wj_dr = kernel_dr(&x.k, d, r, hj_inv)
     cdef double r_inv = 1.0 / r if r > 0.0 else 0.0
     cdef double mj = c.m[j]
     cdef double f_ij = 1.0 - a.F / mj
     cdef double f_ji = 1.0 - x.s.F[j] / a.m
-    cdef double dvdr = ((c.v[3 * i] - c.v[3 * j]) * dx[0] + (c.v[3 * i + 1] - c.v[3 * j + 1]) * dx[1]
-                        + (c.v[3 * i + 2] - c.v[3 * j + 2]) * dx[2])
+    cdef double dvdr = pair_dvdr(c, i, j, dx)
     cdef double mu = fmin(dvdr, 0.0) * r_inv
     cdef double vsig = a.c + c.c[j] - x.sp.beta_V * mu
     # Pi_ij = -(1/4)(B_i + B_j) vsig mu / rhobar with rhobar = (rho_i + rho_j)/2
