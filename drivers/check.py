@@ -7,8 +7,8 @@ it finished, how far the invariants went, and how long it took:
 
     OUTPUT_DIR/check.md     Markdown table + per-case notes (tolerances, measured values, why)
     OUTPUT_DIR/check.json   every number of the table, the histories' extremes and the settings
-    OUTPUT_DIR/energy_<case>.png   energy and momentum error against time, one line per scheme,
-                            from each run's statistics.txt
+    OUTPUT_DIR/energy_<case>.png   energy and momentum error against time, one line per scheme
+                            (every step, from the checker's record history.txt)
     OUTPUT_DIR/runs/<case>/<scheme>/   the run (statistics.txt, timesteps.txt, snapshots,
                             crash_<step>.json/.hdf5 after a violation, history.txt, result.json)
 
@@ -437,7 +437,7 @@ _ANARCHY_INJECTION = Expect(
 _ANARCHY_SHOCKS = {"quick": 0.1, "full": 0.1}
 
 _INDIVIDUAL_STEPS = (
-    "With individual time-steps an active particle's force on an inactive neighbour is only "
+    "with individual time-steps an active particle's force on an inactive neighbour is only "
     "applied when the neighbour is active, so momentum is conserved to round-off only while the "
     "flow stays symmetric enough for those half-pair forces to cancel: ")
 
@@ -540,10 +540,11 @@ def build_cases() -> list[Case]:
              build=lambda size: hot_spot(32 if size == "quick" else 64),
              energy_tolerance={"quick": 1e-2, "full": 1e-2}, momentum_tolerance=1e-3, min_bin_spread=12,
              max_steps={"quick": 150, "full": 1500}, expected={"anarchy-pe": _ANARCHY_BLAST},
-             why="dt_max = time_end = 64 leaves the background on its own CFL step (~70 at quick "
-                 "size), 2^14 hot steps; the run stops after 150 (quick) or 1500 (full) steps, "
-                 "while the blast is inside the box, so the longest steps do not end: the case is "
-                 "the limiter waking particles from the top of a 14-bin hierarchy. The run FAILs "
+             why="dt_max = time_end = 64 leaves the far background on steps of up to 64, 2^14 hot "
+                 "steps; the run counts as finished after 150 (quick) or 1500 (full) steps (traditional "
+                 "is then at t = 24.7 at full size, while SPHENIX reaches t = 64 in 1449 "
+                 "steps), so the case is mostly the limiter waking particles from the top of a 14-bin "
+                 "hierarchy as the blast reaches them. The run FAILs "
                  "unless >= 12 bins are seen (measured 14). Energy (a 2D point explosion) measured "
                  "(quick / full): SPHENIX 2.5e-3 / 2.5e-3, traditional 1.8e-3 / 1.8e-3 of E0, "
                  "tolerance 1e-2. Momentum: the hot particle is one of the four nearest the centre "
@@ -862,65 +863,54 @@ def _fmt(x, spec=".2g"):
     return format(x, spec)
 
 
-def _read_statistics(path: Path):
-    from sphcore.run_files import STATISTICS_COLUMNS
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)       # an empty file (a run stopped at step 0)
-        data = np.loadtxt(path, comments="#", ndmin=2)
-    if data.size == 0 or data.shape[1] != len(STATISTICS_COLUMNS):
-        return None
-    return {key: data[:, i] for i, (key, _, _, _) in enumerate(STATISTICS_COLUMNS)}
-
-
-def energy_error_series(record: dict):
-    """(t, dE/scale, dP/max sum m|v|-like scale) from the run's statistics.txt: E = E_kin + E_int +
-    E_pot + E_rad - injected(t), relative to the first line's E_kin + E_int + E_pot (the start-up
-    half-kick's E_rad excluded, as in SuiteChecker); momentum relative to the largest sum m|v| the
-    checker saw (history.txt) or sqrt(2 M E_kin) when that is unknown."""
-    path = Path(record["run_dir"]) / "statistics.txt"
+def _history(record: dict):
+    """The checker's per-step record of a run (history.txt): columns step, time, dE/energy scale,
+    dP/momentum scale, min bin, max bin; None if the run wrote none."""
+    path = Path(record["run_dir"]) / "history.txt"
     if not path.exists():
         return None
-    s = _read_statistics(path)
-    if s is None or len(s["time"]) < 1:
-        return None
-    t = s["time"]
-    injected = np.zeros_like(t)
-    for ev in record.get("events", []):
-        injected += np.where(t >= ev["time"] * (1 - 1e-12), ev["energy"], 0.0)
-    E = s["E_kin"] + s["E_int"] + s["E_pot"] + s["E_rad"] - injected
-    E0 = s["E_kin"][0] + s["E_int"][0] + s["E_pot"][0]
-    scale = record.get("energy_scale") or abs(E0) or 1.0
-    mom = np.stack([s[f"mom_{c}"] for c in "xyz"], axis=1)
-    p_scale = math.sqrt(2.0 * float(np.max(s["total_mass"])) * float(np.max(s["E_kin"]))) or 1.0
-    return t, (E - E0) / scale, np.linalg.norm(mom - mom[0], axis=1) / p_scale
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)       # empty: the run stopped at its first check
+        h = np.loadtxt(path, ndmin=2)
+    return h if h.size else None
 
 
 def plot_case(case: Case, records: list[dict], path: Path) -> bool:
+    """energy_<case>.png: |energy budget error| and momentum error against time (log-log, every step,
+    the checker's own numbers: statistics.txt has too few lines for the runs that stop within
+    their first steps), one colour per scheme, its tolerance dotted, a cross where a run stopped."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(10, 4), layout="constrained")
     ax_e, ax_p = fig.subplots(1, 2)
     drawn = False
     for k, rec in enumerate(records):
-        series = energy_error_series(rec)
-        if series is None:
+        h = _history(rec)
+        if h is None:
             continue
-        t, dE, dP = series
+        h = h[h[:, 1] > 0]
+        if not len(h):
+            continue
+        colour = f"C{k}"
         label = f"{rec['scheme']} ({rec['status']})"
-        ax_e.plot(t, np.abs(dE), "-", color=f"C{k}", label=label)
-        ax_p.plot(t, np.maximum(dP, 1e-18), "-", color=f"C{k}", label=label)
-        tol = rec.get("energy_tolerance")
-        if tol:
-            ax_e.axhline(tol, color=f"C{k}", ls=":", lw=0.8)
+        ax_e.plot(h[:, 1], np.maximum(np.abs(h[:, 2]), 1e-18), "-", color=colour, label=label)
+        ax_p.plot(h[:, 1], np.maximum(h[:, 3], 1e-20), "-", color=colour, label=label)
+        if rec.get("outcome") != "finished":
+            ax_e.plot(h[-1, 1], max(abs(h[-1, 2]), 1e-18), "x", color=colour, ms=8)
+            ax_p.plot(h[-1, 1], max(h[-1, 3], 1e-20), "x", color=colour, ms=8)
+        for ax, tol in ((ax_e, rec.get("energy_tolerance")), (ax_p, rec.get("momentum_tolerance"))):
+            if tol:
+                ax.axhline(tol, color=colour, ls=":", lw=0.8)
         drawn = True
     if not drawn:
         return False
     unit = records[0].get("energy_scale_kind", "E0")
-    ax_e.set(yscale="log", xlabel="t", ylabel=f"|E(t) - E(0)| / {unit}", title="energy budget (dotted: tolerance)")
-    ax_p.set(yscale="log", xlabel="t", ylabel="|P(t) - P(0)| / sqrt(2 M E_kin,max)", title="momentum")
+    ax_e.set(xscale="log", yscale="log", xlabel="t", ylabel=f"|E(t) - E(0)| / {unit}",
+             title="energy budget (dotted: tolerance, x: stopped)")
+    ax_p.set(xscale="log", yscale="log", xlabel="t", ylabel="|P(t) - P(0)| / momentum scale",
+             title="momentum")
     ax_e.legend(fontsize="small")
-    fig.suptitle(f"{case.name}: {case.title}")
+    fig.suptitle(f"{case.name} ({records[0].get('size', '')})")
     fig.savefig(path, dpi=110)
     return True
 
@@ -951,14 +941,17 @@ def write_report(records, output_dir: Path, *, size, schemes, settings) -> dict:
              "Status counts: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + ".", "",
              "Energy error: max over the run of |E(t) - E(0)| in units of the case's scale (E0 the "
              "initial energy, E_inj the injected, E_cool the energy above the cooling floor), with "
-             "E = E_kin + E_int + E_rad - E_injected; momentum error: max |P(t) - P(0)| / max sum m|v|; "
+             "E = E_kin + E_int + E_rad - E_injected; momentum error: max |P(t) - P(0)| over the gas's momentum "
+             "scale (the larger of the largest sum m|v| and the initial sum m c_s); "
              "bins: largest spread between the shortest and longest time-bin in one step; wall: "
              "wall-clock time of the run (sim.run(): start-up, check mode and outputs included; "
              "building the initial conditions excluded).", "",
              "| case | scheme | status | finished | N | steps | wall [s] | energy err / tol | momentum err / tol | bins | detail |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for rec in records:
-        fin = ((f"yes (t = {rec['time']:.3g}" + (f", {rec['max_steps']} steps" if rec.get("max_steps") else "") + ")")
+        budget = rec.get("max_steps")
+        at_budget = budget and (rec.get("steps") or 0) >= budget
+        fin = ((f"yes (t = {rec['time']:.3g}" + (f", step budget {budget}" if at_budget else "") + ")")
                if rec.get("outcome") == "finished"
                else f"no (t = {_fmt(rec.get('time'), '.3g')} of {_fmt(rec.get('time_end'), '.3g')})")
         e = f"{_fmt(rec.get('energy_error_max'))} / {_fmt(rec.get('energy_tolerance'))} {rec.get('energy_scale_kind', '')}"

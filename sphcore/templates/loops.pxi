@@ -363,6 +363,8 @@ def drift(SchemeState state, double dt):
                 c.x[3 * i + k] += c.v_full[3 * i + k] * dt
                 c.v[3 * i + k] += c.a[3 * i + k] * dt
             scheme_predict_extra(x, i, dt)
+            if c.h[i] > x.cp.h_max:          # the drift may not carry h past h_max
+                c.h[i] = x.cp.h_max
     state.particles.wrap_positions()
 
 

@@ -1,26 +1,21 @@
 """`sph check`, the stability suite (drivers/check.py): the quick campaign for every scheme, its
 report, the expected failures, and the status rules.
 
-The quick campaign (13 cases x 3 schemes, each run a child process) is one module fixture; with
-OMP_NUM_THREADS=1 on a loaded two-core machine it took QUICK_SECONDS_MEASURED (see below) of which
-the longest runs are feedback_cooling (1000-1400 steps, 3-4 s) and the other feedback cases
-(~1 s); every other run takes 0.3-1.3 s.
+The quick campaign (12 cases x 3 schemes, each run a child process) is one module fixture. Measured
+here with OMP_NUM_THREADS=1 on a two-core machine shared with other jobs (load 3-4): 27 s for the
+campaign (24 s of it inside the runs), 33-43 s for this file. Runs take 0.07 s (the ANARCHY-PE
+expected failures, which stop at step 1-2) to 3.9 s (feedback_cooling, ~1400 steps of the cooling
+shell); every other run 0.2-1.5 s. Result: pass 29, xfail 7 (ANARCHY-PE on sedov_point_3d,
+timestep_hierarchy_2d, the four feedback cases and cooling_multidt).
 """
 import json
 import time
-from pathlib import Path
 
 import pytest
 
 from drivers import check
 from drivers.cli import main
 from sphcore.scheme import registry
-
-#: Measured wall time of the quick campaign here (OMP_NUM_THREADS=1, machine shared with other
-#: runs): see the report in the hand-over; the bound below leaves room for a slower machine.
-QUICK_SECONDS_MEASURED = 30
-QUICK_SECONDS_BOUND = 120
-
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
@@ -86,13 +81,14 @@ def test_the_stress_is_there(quick):
 
 
 def test_report_files_and_time(quick):
-    """check.md, check.json and one energy/momentum PNG per case; the campaign fits the budget."""
+    """check.md, check.json and one energy/momentum PNG per case, and the runs' statistics files.
+    (The campaign's wall time is reported in check.md, not asserted: a timed test on a shared
+    machine measures the load, not the code.)"""
     out = quick["out"]
     for case in check.cases():
         png = out / f"energy_{case}.png"
         assert png.exists() and png.stat().st_size > 5000, case
         assert (out / "runs" / case / "sphenix" / "statistics.txt").exists()
-    assert quick["seconds"] < QUICK_SECONDS_BOUND
 
 
 def test_status_rules():
