@@ -133,32 +133,7 @@ cdef inline void scheme_end_force(Ctx* x, int i, ForceAcc* a) noexcept nogil:
 
 # time integration --------------------------------------------------------------------------------
 
-cdef inline void scheme_predict_extra(Ctx* x, int i, double dt) noexcept nogil:
-    cdef double w = x.c.dh_dt[i] * dt / x.c.h[i]
-    x.c.u[i] += x.s.du_dt[i] * dt
-    x.c.h[i] *= drift_factor(w)
-    x.c.rho[i] *= drift_factor(-x.c.dim * w)
-    x.c.u[i] = fmax(x.c.u[i], x.cp.u_min)
-    set_pressure(x, i)
-    x.c.vsig[i] = fmax(x.c.vsig[i], 2.0 * x.c.c[i])
-
-
-cdef inline void scheme_kick_extra(Ctx* x, int i, double dt) noexcept nogil:
-    """u_full += du/dt dt, losing at most half per kick, floored at u_min (then du/dt = 0)."""
-    x.s.u_full[i] = fmax(x.s.u_full[i] + x.s.du_dt[i] * dt, 0.5 * x.s.u_full[i])
-    if x.s.u_full[i] < x.cp.u_min:
-        x.s.u_full[i] = x.cp.u_min
-        x.s.du_dt[i] = 0.0
-
-
-cdef inline void scheme_reset_predicted(Ctx* x, int i) noexcept nogil:
-    x.c.u[i] = x.s.u_full[i]
-    set_pressure(x, i)
-    x.c.vsig[i] = fmax(x.c.vsig[i], 2.0 * x.c.c[i])
-
-
-cdef inline double scheme_timestep(Ctx* x, int i) noexcept nogil:
-    return INFINITY
+include "sphcore/templates/density_energy_integration.pxi"
 
 
 cdef inline void scheme_convert_quantities(Ctx* x, int i) noexcept nogil:
