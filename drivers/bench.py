@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 import tempfile
 
-import numpy as np
 
 from sphcore.config import load_scene
 from sphcore.openmp import has_openmp, set_num_threads

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import REQUIRED, ParamSpec
+from ..config import ParamSpec
 from ..fields import FieldSpec, SPECIFIC_ENERGY_RATE
 from ..timeline import dti_of_bin
 from ..units import mean_molecular_weight

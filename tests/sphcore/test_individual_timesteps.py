@@ -6,7 +6,6 @@ import pytest
 
 from sphcore.config import load_scene
 from sphcore.initial_conditions import InitialConditions
-from sphcore.openmp import set_num_threads
 from sphcore.problems import get_problem, lattices, sedov_blast
 from sphcore.run_files import compute_statistics
 from sphcore.scheme import get_scheme
@@ -32,7 +31,6 @@ def sedov_runs(tmp_path_factory):
                        "no_limiter": ["TimeIntegration:time_step_limiter=0"]}.items():
         sim = Simulation(scene("configs/sedov_3d.yml", *over), tmp_path_factory.mktemp(name),
                          progress=False)
-        e0 = None
         summary = sim.run()
         p = sim.particles
         fields = dict(x=p.x, v=p.v, rho=p.rho, P=p.P, u=p.u, h=p.h)

@@ -1,7 +1,6 @@
 """Restarts: a run killed with SIGKILL at random steps and restarted gives final snapshots
 bit-identical to the uninterrupted run; SIGTERM and the time limit stop cleanly with a restart
 file; a corrupt restart file is detected by its checksum and the previous one used."""
-import os
 import signal
 import subprocess
 import sys
