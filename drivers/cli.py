@@ -32,6 +32,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="stop with a restart file after this much wall-clock time")
     run.add_argument("--check", action="store_true",
                      help="check the invariants (finite fields, floors, h range, box) every step")
+    run.add_argument("--check-ids", action="store_true",
+                     help="under MPI: check every step that each particle lives on exactly one rank")
+    run.add_argument("--summary-json", metavar="FILE",
+                     help="write the run's summary (steps, updates, timers; per rank under MPI) as JSON")
 
     sub.add_parser("schemes", help="list the registered hydro schemes and their parameters")
 

@@ -1,7 +1,10 @@
 """`sph run` and `sph schemes`."""
 from __future__ import annotations
 
+import json
+import os
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -31,39 +34,107 @@ def set_threads(n):
     return max_threads() if has_openmp() else 1
 
 
+def mpi_world_size() -> int:
+    """Number of processes of the MPI launch this process belongs to (1 outside mpiexec)."""
+    for var in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE"):
+        if os.environ.get(var, "").isdigit():
+            return int(os.environ[var])
+    return 1
+
+
 def run_command(args) -> int:
+    if mpi_world_size() > 1:
+        return _run_mpi(args)
+    if args.check_ids:
+        print("sph: note: --check-ids only checks something under MPI", file=sys.stderr)
+    return _run(args)
+
+
+def _run_mpi(args) -> int:
+    """`sph run` on every rank of an MPI launch. An error on any rank stops every rank with that
+    rank's message (MPI_Abort); errors every rank meets alike are printed once, by rank 0."""
+    from mpi4py import MPI
+
+    from drivers.mpi_domain import MPIDomain
+    from sphcore.errors import USER_ERRORS
+
+    comm = MPI.COMM_WORLD
+    if args.restart or args.check:
+        if comm.rank == 0:
+            flag = "--restart" if args.restart else "--check"
+            print(f"sph: error: {flag} is not supported under MPI yet (run it with one process; "
+                  "--check-ids checks the decomposition)", file=sys.stderr)
+        return 2
+    try:
+        return _run(args, MPIDomain(comm, check_ids=args.check_ids))
+    except BaseException as exc:       # noqa: B902 -- every failure must stop every rank
+        if comm.rank != 0:
+            time.sleep(1.0)            # an error all ranks share is reported by rank 0 alone
+        if isinstance(exc, KeyboardInterrupt):
+            message, code = "interrupted", 130
+        else:
+            message = f"{exc}" if isinstance(exc, USER_ERRORS) else f"{type(exc).__name__}: {exc}"
+            code = 2 if isinstance(exc, USER_ERRORS) else 1
+        print(f"sph: error on rank {comm.rank} of {comm.size}: {message}", file=sys.stderr, flush=True)
+        comm.Abort(code)
+        return code
+
+
+def _run(args, domain=None) -> int:
     from sphcore.simulation import Simulation
 
     scene = load(args)
     threads = set_threads(args.threads)
     out = Path(args.output_dir) if args.output_dir else Path("output") / Path(args.scene).stem
-    sim = Simulation(scene, out, overwrite=args.overwrite, progress=not args.no_progress)
+    root = domain is None or domain.is_root
+    sim = Simulation(scene, out, overwrite=args.overwrite, progress=not args.no_progress, domain=domain)
     sim.time_limit_hours = args.time_limit or 0.0
     if args.check:
         from sphcore.invariants import InvariantChecker
         sim.invariants = InvariantChecker()
     p = sim.particles
-    print(f"sph: scene {args.scene}: {p.n} gas particles in {p.dim}D, scheme {sim.scheme.name}, "
-          f"kernel {sim.kernel.name} (N_ngb {sim.kernel.neighbour_number(scene.get('SPH', 'resolution_eta')):.1f}), "
-          f"{threads} thread(s), output in {out}/")
+    ranks = f", {sim.domain.size} MPI ranks" if sim.domain.size > 1 else ""
+    say = print if root else (lambda *a, **k: None)
+    say(f"sph: scene {args.scene}: {sim.n_total} gas particles in {p.dim}D, scheme {sim.scheme.name}, "
+        f"kernel {sim.kernel.name} (N_ngb {sim.kernel.neighbour_number(scene.get('SPH', 'resolution_eta')):.1f}), "
+        f"{threads} thread(s){ranks}, output in {out}/")
     from sphcore.effects import effect_classes
     simulated = ["hydrodynamics"] + [e.description for e in sim.effects]
     skipped = [cls.description for name, cls in effect_classes().items() if name not in scene.sections]
-    print(f"sph: simulating {', '.join(simulated)}; not simulating {', '.join(skipped + ['self-gravity'])}")
+    say(f"sph: simulating {', '.join(simulated)}; not simulating {', '.join(skipped + ['self-gravity'])}")
+    if sim.domain.size > 1 and scene.get("Restarts", "enable"):
+        say("sph: note: restart files are not written under MPI yet")
     summary = sim.run(max_steps=args.max_steps, resume=args.restart)
+    if args.summary_json and root:
+        _write_json(Path(args.summary_json), summary)
     t = summary["timers"]
-    print(f"sph: done: t = {summary['time']:.6g} in {summary['steps']} steps, {summary['updates']} particle-updates, "
-          f"{summary['wall_time']:.2f} s wall ({summary['updates_per_second']:.3g} updates/s; "
-          f"density {t['density']:.2f} s, gradient {t['gradient']:.2f} s, force {t['force']:.2f} s, "
-          f"tree {t['tree']:.2f} s)")
+    say(f"sph: done: t = {summary['time']:.6g} in {summary['steps']} steps, {summary['updates']} particle-updates, "
+        f"{summary['wall_time']:.2f} s wall ({summary['updates_per_second']:.3g} updates/s; "
+        f"density {t['density']:.2f} s, gradient {t['gradient']:.2f} s, force {t['force']:.2f} s, "
+        f"tree {t['tree']:.2f} s)")
     for path in summary["snapshots"]:
-        print(f"sph: wrote {path}")
+        say(f"sph: wrote {path}")
     if "stopped" in summary:
-        print(f"sph: stopped ({summary['stopped']}) at step {summary['steps']} with a restart file in "
-              f"{sim.restart_folder()}/; continue with: sph run {args.scene} --restart"
-              + (f" --output-dir {args.output_dir}" if args.output_dir else ""))
+        if sim.domain.supports_restarts:
+            say(f"sph: stopped ({summary['stopped']}) at step {summary['steps']} with a restart file in "
+                f"{sim.restart_folder()}/; continue with: sph run {args.scene} --restart"
+                + (f" --output-dir {args.output_dir}" if args.output_dir else ""))
+        else:
+            say(f"sph: stopped ({summary['stopped']}) at step {summary['steps']}")
         return {"SIGINT": 130, "SIGTERM": 143}.get(summary["stopped"], 0)
     return 0
+
+
+def _write_json(path: Path, data: dict) -> None:
+    """Write a JSON file atomically (temporary file, then rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1, default=_plain))
+    os.replace(tmp, path)
+
+
+def _plain(value):
+    return value.tolist() if hasattr(value, "tolist") else str(value)
 
 
 def schemes_command() -> int:

@@ -23,6 +23,7 @@ class FieldSpec:
     units          exponents of the internal base units, e.g. ``{"L": 1, "t": -1}`` for a velocity
     snapshot_name  SWIFT dataset name under ``PartType0`` (``None``: never written)
     description    one line, written as the dataset's ``Description`` attribute
+    initial        the value every particle starts with when the field is allocated
     """
 
     name: str
@@ -31,6 +32,7 @@ class FieldSpec:
     units: dict = field(default_factory=dict)
     snapshot_name: str | None = None
     description: str = ""
+    initial: float = 0.0
 
     def shape(self, n: int) -> tuple:
         return (n,) if self.components == 1 else (n, self.components)

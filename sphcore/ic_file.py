@@ -31,7 +31,7 @@ _GADGET_TYPE_COUNT = 6
 
 
 def read_ic_file(path, *, dim: int | None = None, periodic=True, units: UnitSystem | None = None,
-                 smoothing_length_scaling: float = 1.0) -> InitialConditions:
+                 smoothing_length_scaling: float = 1.0, part: tuple[int, int] = (0, 1)) -> InitialConditions:
     """Read and validate gas initial conditions.
 
     dim                       run dimension; ``None`` takes Header/Dimension (default 3)
@@ -39,6 +39,8 @@ def read_ic_file(path, *, dim: int | None = None, periodic=True, units: UnitSyst
     units                     the run's internal units; if the file has a ``Units`` group, values are
                               converted from it (``None``: the file's values are taken as they are)
     smoothing_length_scaling  factor applied to the file's h (SWIFT's InitialConditions:smoothing_length_scaling)
+    part                      (k, parts): read only the k-th of `parts` equal contiguous slices of the
+                              particles (an MPI rank's share; the others are never loaded)
     """
     path = os.fspath(path)
     src = f"IC file {path}"
@@ -50,7 +52,7 @@ def read_ic_file(path, *, dim: int | None = None, periodic=True, units: UnitSyst
                                      f"(GADGET binary formats are not supported)")
     try:
         with h5py.File(path, "r") as f:
-            ics = _read(f, src, dim, periodic, units, smoothing_length_scaling)
+            ics = _read(f, src, dim, periodic, units, smoothing_length_scaling, part)
     except OSError as err:
         raise InitialConditionsError(f"{src}: cannot be read as HDF5 ({err})") from None
     ics.validate()
@@ -99,7 +101,13 @@ def _header_int(header, key: str, src: str, index: int = 0) -> int:
     return int(value)
 
 
-def _read(f, src, dim, periodic, units, h_scaling) -> InitialConditions:
+def share(n: int, part: tuple[int, int]) -> slice:
+    """The k-th of `parts` near-equal contiguous slices of range(n)."""
+    k, parts = part
+    return slice(n * k // parts, n * (k + 1) // parts)
+
+
+def _read(f, src, dim, periodic, units, h_scaling, part=(0, 1)) -> InitialConditions:
     for group, what in (("Header", "BoxSize and NumPart_Total"), ("PartType0", "the gas particles")):
         if group not in f:
             raise InitialConditionsError(f"{src}: no '{group}' group; a SWIFT/GADGET IC file needs "
@@ -146,16 +154,17 @@ def _read(f, src, dim, periodic, units, h_scaling) -> InitialConditions:
     if mass_table.size == 0:
         mass_table = np.zeros(1)
     data = {}
+    mine = share(n, part)
     for field, (names, _) in _DATASETS.items():
         name = next((nm for nm in names if nm in gas), None)
         if name is None and field == "m" and mass_table[0] > 0:
-            data["m"] = np.full(n, float(mass_table[0]))
+            data["m"] = np.full(mine.stop - mine.start, float(mass_table[0]))
             continue
         if name is None:
             alt = " (or Header/MassTable[0] > 0 for equal masses)" if field == "m" else ""
             raise InitialConditionsError(f"{src}: dataset 'PartType0/{names[0]}' is missing{alt}; "
                                          f"it is required for every gas particle")
-        data[field] = _dataset(gas[name], f"PartType0/{name}", n, field in ("x", "v"), src)
+        data[field] = _dataset(gas[name], f"PartType0/{name}", n, field in ("x", "v"), src, mine)
 
     if not np.issubdtype(data["ids"].dtype, np.integer):
         raise InitialConditionsError(f"{src}: 'PartType0/ParticleIDs' has dtype {data['ids'].dtype}; "
@@ -178,19 +187,19 @@ def _read(f, src, dim, periodic, units, h_scaling) -> InitialConditions:
     return InitialConditions(box_size=box, periodic=per, dim=dim, source=src, **data)
 
 
-def _dataset(dset, name: str, n: int, vector: bool, src: str) -> np.ndarray:
-    """Read one dataset, checking it has one entry (vector: 3 components) per particle."""
-    arr = dset[...]
-    if arr.ndim == 0 or arr.shape[0] != n:
-        count = arr.shape[0] if arr.ndim else "no"
+def _dataset(dset, name: str, n: int, vector: bool, src: str, rows: slice) -> np.ndarray:
+    """Read rows of one dataset, checking it has one entry (vector: 3 components) per particle."""
+    shape = dset.shape
+    if len(shape) == 0 or shape[0] != n:
+        count = shape[0] if len(shape) else "no"
         raise InitialConditionsError(f"{src}: '{name}' has {count} entries but PartType0/Coordinates has {n}; "
                                      f"every PartType0 dataset needs one entry per particle")
     if vector:
-        if arr.shape != (n, 3):
-            raise InitialConditionsError(f"{src}: '{name}' has shape {arr.shape}, expected ({n}, 3); "
+        if shape != (n, 3):
+            raise InitialConditionsError(f"{src}: '{name}' has shape {shape}, expected ({n}, 3); "
                                          f"SWIFT stores 3 components, zero along unused axes")
-        return arr.astype(np.float64)
-    if arr.shape not in ((n,), (n, 1)):
-        raise InitialConditionsError(f"{src}: '{name}' has shape {arr.shape}, expected ({n},) or ({n}, 1)")
-    arr = arr.reshape(n)
+        return dset[rows].astype(np.float64)
+    if shape not in ((n,), (n, 1)):
+        raise InitialConditionsError(f"{src}: '{name}' has shape {shape}, expected ({n},) or ({n}, 1)")
+    arr = dset[rows].reshape(-1)
     return arr if np.issubdtype(arr.dtype, np.integer) else arr.astype(np.float64)

@@ -34,12 +34,13 @@ class InitialConditions:
     def n(self) -> int:
         return len(self.m)
 
-    def validate(self) -> None:
-        """Raise InitialConditionsError naming the first problem found."""
+    def validate(self, share: bool = False) -> None:
+        """Raise InitialConditionsError naming the first problem found. `share`: these are one MPI
+        rank's share of the particles (it may be empty; ids are checked across ranks elsewhere)."""
         src, n = self.source, len(self.m)
         if self.dim not in (1, 2, 3):
             raise InitialConditionsError(f"{src}: dimension must be 1, 2 or 3, got {self.dim}")
-        if n == 0:
+        if n == 0 and not share:
             raise InitialConditionsError(f"{src}: no gas particles")
         shapes = {"x": (n, 3), "v": (n, 3), "m": (n,), "u": (n,), "h": (n,), "ids": (n,)}
         for name, shape in shapes.items():

@@ -81,17 +81,24 @@ cdef int collect_candidates(const TreeData* t, const double* lo, const double* h
     return 0
 
 
-def morton_order(double[:, ::1] x, box_size, periodic, int dim):
-    """Permutation sorting positions along a Morton (Z-order) curve, and the sorted keys."""
+def morton_frame(double[:, ::1] x, box_size, periodic, int dim):
+    """Origin and extent (3,) of the Morton grid: the box on periodic axes, the particles' range on
+    open ones (an MPI run passes the global range instead, see `morton_keys`)."""
     lo = np.zeros(3)
     span = np.ones(3)
     xa = np.asarray(x)
     for k in range(dim):
         if periodic[k]:
             lo[k], span[k] = 0.0, box_size[k]
-        else:
+        elif len(xa):
             lo[k] = xa[:, k].min()
             span[k] = max(xa[:, k].max() - lo[k], 1e-300)
+    return lo, span
+
+
+def morton_keys(double[:, ::1] x, lo, span, int dim):
+    """Morton (Z-order) keys, MORTON_BITS bits per axis, of positions in the frame (lo, span)."""
+    xa = np.asarray(x)
     cells = 1 << MORTON_BITS
     keys = np.zeros(len(xa), dtype=np.uint64)
     for k in range(dim):
@@ -100,7 +107,21 @@ def morton_order(double[:, ::1] x, box_size, periodic, int dim):
         for b in range(MORTON_BITS):
             part |= ((c >> np.uint64(b)) & np.uint64(1)) << np.uint64(dim * b + k)
         keys |= part
-    perm = np.argsort(keys, kind="stable")
+    return keys
+
+
+def curve_order(keys, ids):
+    """Permutation sorting by Morton key, equal keys by particle id: the order depends only on the
+    particles, never on how they were stored, so every MPI decomposition sees the same order."""
+    return np.lexsort((ids, keys))
+
+
+def morton_order(double[:, ::1] x, box_size, periodic, int dim, ids=None):
+    """Permutation sorting positions along a Morton (Z-order) curve (ties by `ids` when given,
+    else by index), and the sorted keys."""
+    lo, span = morton_frame(x, box_size, periodic, dim)
+    keys = morton_keys(x, lo, span, dim)
+    perm = curve_order(keys, np.arange(len(keys)) if ids is None else ids)
     return perm, keys[perm]
 
 
@@ -313,14 +334,15 @@ cdef void _group_pairs(const TreeData* t, int li, double[:, ::1] x, double[::1] 
     buffer_free(&buf)
 
 
-def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] bins,
-                  int[::1] starting, int max_delta=2):
+def limiter_marks(Tree tree, double[:, ::1] x, signed char[::1] bins, double[:, ::1] marker_x,
+                  double[::1] marker_H, signed char[::1] marker_bins, int max_delta=2):
     """Time-step limiter wake-up marks (time_integration.md section 4.1).
 
-    For every particle i in `starting` (those beginning a step now, with their new bins) and each
-    gather neighbour j (r_ij < H_i) with bins[j] > bins[i] + max_delta, mark j with min(bins[i]).
-    Returns an int8 array: the smallest marking bin per particle, or 127 where unmarked.
-    Serial (marks are scattered to neighbours); its cost is proportional to len(starting).
+    Each marker i (a particle beginning a step now, with its new bin; it may live in another
+    process) marks every tree particle j with r_ij < H_i and bins[j] > bin_i + max_delta with
+    min(bin_i). A marker never marks itself (its own bin fails the test), so markers may be tree
+    particles. Returns an int8 array over the tree particles: the smallest marking bin, or 127
+    where unmarked. Serial; its cost is proportional to the number of markers.
     """
     cdef int n = tree.data.n
     marks_arr = np.full(n, 127, dtype=np.int8)
@@ -328,26 +350,79 @@ def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] b
     cdef const TreeData* t = &tree.data
     cdef const TreeNode* other
     cdef IntBuffer buf
-    cdef int kk, i, j, c, k
-    cdef double dx, r2
-    if starting.shape[0] == 0:
+    cdef int kk, j, c, k, b
+    cdef double dx, r2, H
+    if marker_x.shape[0] == 0 or n == 0:
         return marks_arr
     if buffer_init(&buf, 256) != 0:
         raise MemoryError("limiter: out of memory")
     with nogil:
-        for kk in range(starting.shape[0]):
-            i = starting[kk]
-            collect_candidates(t, &x[i, 0], &x[i, 0], H[i], False, &buf)
+        for kk in range(marker_x.shape[0]):
+            H = marker_H[kk]
+            b = marker_bins[kk]
+            collect_candidates(t, &marker_x[kk, 0], &marker_x[kk, 0], H, False, &buf)
             for c in range(buf.size):
                 other = &t.nodes[buf.data[c]]
                 for j in range(other.start, other.start + other.count):
-                    if j == i or bins[j] <= bins[i] + max_delta:
+                    if bins[j] <= b + max_delta:
                         continue
                     r2 = 0.0
                     for k in range(3):
-                        dx = nearest_image(x[i, k] - x[j, k], t.box[k], t.half_box[k], t.periodic[k])
+                        dx = nearest_image(marker_x[kk, k] - x[j, k], t.box[k], t.half_box[k], t.periodic[k])
                         r2 = r2 + dx * dx
-                    if r2 < H[i] * H[i] and bins[i] < marks[j]:
-                        marks[j] = bins[i]
+                    if r2 < H * H and b < marks[j]:
+                        marks[j] = b
     buffer_free(&buf)
     return marks_arr
+
+
+cdef inline double _point_box_d2(const double* x, const double* lo, const double* hi,
+                                 const double* box, const int* periodic) noexcept nogil:
+    """Squared minimum-image distance from point x to the box [lo, hi] (all inside [0, L))."""
+    cdef double d2 = 0.0, g
+    cdef int k
+    for k in range(3):
+        g = fmax(lo[k] - x[k], x[k] - hi[k])
+        if g > 0.0:
+            if periodic[k]:
+                g = fmin(g, fmin(lo[k] + box[k] - x[k], x[k] - hi[k] + box[k]))
+            d2 += g * g
+    return d2
+
+
+def points_near_boxes(double[:, ::1] x, double[::1] reach, double[:, ::1] lo, double[:, ::1] hi,
+                      double[::1] box_reach, box_size, periodic):
+    """For each point j: is it within max(box_reach[b], reach[j]) of some box b = [lo[b], hi[b]]?
+    (minimum image on periodic axes). Selects the particles one MPI rank sends another as halo:
+    boxes are the receiver's, reach the sender's particle supports. Returns a uint8 mask."""
+    cdef int n = x.shape[0], nb = lo.shape[0], j, b, k
+    mask_arr = np.zeros(n, dtype=np.uint8)
+    if n == 0 or nb == 0:
+        return mask_arr
+    cdef unsigned char[::1] mask = mask_arr
+    cdef double box[3]
+    cdef int per[3]
+    cdef double outer_lo[3]
+    cdef double outer_hi[3]
+    cdef double r, rmax = 0.0
+    for k in range(3):
+        box[k] = box_size[k]
+        per[k] = 1 if periodic[k] else 0
+        outer_lo[k] = lo[0, k]
+        outer_hi[k] = hi[0, k]
+    for b in range(nb):
+        rmax = fmax(rmax, box_reach[b])
+        for k in range(3):
+            outer_lo[k] = fmin(outer_lo[k], lo[b, k])
+            outer_hi[k] = fmax(outer_hi[k], hi[b, k])
+    with nogil:
+        for j in prange(n, schedule="static"):
+            r = fmax(rmax, reach[j])
+            if _point_box_d2(&x[j, 0], outer_lo, outer_hi, box, per) >= r * r:
+                continue
+            for b in range(nb):
+                r = fmax(box_reach[b], reach[j])
+                if _point_box_d2(&x[j, 0], &lo[b, 0], &hi[b, 0], box, per) < r * r:
+                    mask[j] = 1
+                    break
+    return mask_arr

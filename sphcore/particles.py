@@ -35,14 +35,14 @@ class ParticleSet:
             self.declare(spec)
 
     def declare(self, spec: FieldSpec) -> np.ndarray:
-        """Allocate a field (zeros) unless it exists with the same declaration; return its array."""
+        """Allocate a field (filled with spec.initial) unless it exists with the same declaration; return its array."""
         old = self.specs.get(spec.name)
         if old is not None:
             if (old.dtype, old.components) != (spec.dtype, spec.components):
                 raise ValueError(f"field {spec.name!r} declared twice with different dtype/shape")
             return self._arrays[spec.name]
         self.specs[spec.name] = spec
-        arr = np.zeros(spec.shape(self.n), dtype=spec.dtype)
+        arr = np.full(spec.shape(self.n), spec.initial, dtype=spec.dtype)
         self._arrays[spec.name] = arr
         return arr
 
@@ -64,6 +64,20 @@ class ParticleSet:
 
     def field_names(self):
         return list(self._arrays)
+
+    def empty_like(self, n: int) -> "ParticleSet":
+        """A set of n zeroed particles with the same box and the same declared fields."""
+        new = ParticleSet(n, self.dim, self.box_size, self.periodic)
+        for spec in self.specs.values():
+            new.declare(spec)
+        return new
+
+    def take(self, idx: np.ndarray) -> "ParticleSet":
+        """A new set holding copies of particles idx, in that order."""
+        new = self.empty_like(len(idx))
+        for name, arr in self._arrays.items():
+            new._arrays[name][...] = arr[idx]
+        return new
 
     def reorder(self, perm: np.ndarray) -> None:
         """Permute every field in place by ``perm`` (new index k holds old particle perm[k])."""

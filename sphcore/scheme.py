@@ -84,9 +84,10 @@ class BoundScheme:
     def set_time_base(self, time_base: float):
         self._state.set_time_base(time_base)
 
-    def density(self, tree, active):
-        """Density loop with the h iteration; returns the number of iterations."""
-        return self._mod.density(self._state, tree, active)
+    def density(self, tree, active, h_seen=None):
+        """Density loop with the h iteration; returns the number of iterations. `h_seen`: see the
+        loop template (sphcore/templates/loops.pxi)."""
+        return self._mod.density(self._state, tree, active, h_seen)
 
     def gradient(self, tree, active):
         if "gradient" in self.scheme.loops:

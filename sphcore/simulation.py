@@ -17,17 +17,17 @@ from pathlib import Path
 import numpy as np
 
 from . import problems
+from .domain import SerialDomain
 from .effects import effect_classes
-from .ic_file import read_ic_file
+from .ic_file import read_ic_file, share
 from .kernels import KernelFunction
-from .neighbours import Tree, morton_order
+from .neighbours import Tree
 from .particles import ParticleSet
 from .restart import read_restart, write_restart
 from .run_errors import RunError
 from .run_files import StatisticsFile, TimestepsFile, compute_statistics
 from .scheme import get_scheme
 from .snapshot import snapshot_name, write_snapshot
-from .neighbours import limiter_marks
 from .timeline import MAX_NR_TIMESTEPS, TimeLine, constrain_bins, dti_of_bin, max_active_bin
 from .units import UnitSystem, mean_molecular_weight
 
@@ -37,22 +37,28 @@ from .units import UnitSystem, mean_molecular_weight
 RESORT_DRIFT_FRACTION = 0.5
 
 
-def load_initial_conditions(scene, units: UnitSystem):
-    """ICs from the scene's generator or its SWIFT/GADGET file (validated)."""
+def load_initial_conditions(scene, units: UnitSystem, domain=None):
+    """ICs from the scene's generator or its SWIFT/GADGET file, validated; with an MPI `domain`,
+    this rank's contiguous share of them (a file is read only where this rank's share lies)."""
+    domain = domain or SerialDomain()
     ic = scene.sections["InitialConditions"]
     sph = scene.sections["SPH"]
     if ic.get("generator"):
         module = problems.get_problem(ic["generator"])
         params = {p.name: ic[p.name] for p in module.PARAMETERS if p.name in ic}
         ics = module.generate(ic["dimension"], gamma=sph["adiabatic_index"], eta=sph["resolution_eta"], **params)
+        if domain.size > 1:
+            mine = share(ics.n, domain.part())
+            for name in ("x", "v", "m", "u", "h", "ids"):
+                setattr(ics, name, getattr(ics, name)[mine])
     else:
         path = Path(ic["file_name"])
         if not path.is_absolute() and not path.exists():
             beside = Path(scene.path).parent / path
             path = beside if beside.exists() else path
         ics = read_ic_file(path, periodic=ic["periodic"], units=units,
-                           smoothing_length_scaling=ic["smoothing_length_scaling"])
-    ics.validate()
+                           smoothing_length_scaling=ic["smoothing_length_scaling"], part=domain.part())
+    domain.validate(ics)
     return ics
 
 
@@ -63,11 +69,13 @@ class Simulation:
     output_dir  folder for snapshots, statistics.txt and timesteps.txt (created)
     overwrite   replace existing output files instead of refusing
     progress    show a progress bar (simulation time, steps, particle-updates/s)
+    domain      which particles this process owns (default: all; drivers/mpi_domain.py for MPI)
     """
 
     def __init__(self, scene, output_dir, *, overwrite: bool = False, progress: bool = True,
-                 ics=None):
+                 ics=None, domain=None):
         self.scene = scene
+        self.domain = domain = domain or SerialDomain()
         self.output_dir = Path(output_dir)
         self.overwrite = overwrite
         self.progress = progress
@@ -76,15 +84,16 @@ class Simulation:
         self.units = UnitSystem.from_config(sec["InternalUnitSystem"])
         self.gamma = sph["adiabatic_index"]
         self.scheme = get_scheme(scene.scheme_name)
-        self.ics = ics if ics is not None else load_initial_conditions(scene, self.units)
+        self.ics = ics if ics is not None else load_initial_conditions(scene, self.units, domain)
         ics = self.ics
         self.kernel = KernelFunction(sph["kernel"], ics.dim, sph["resolution_eta"])
         H_max = 0.5 * min(ics.box_size[k] for k in range(ics.dim) if ics.periodic[k]) if ics.periodic[:ics.dim].any() else np.inf
         p = ParticleSet(ics.n, ics.dim, ics.box_size, ics.periodic)
         for name in ("x", "v", "m", "u", "h", "ids"):
             p[name] = getattr(ics, name)
-        if self.kernel.gamma * p.h.max() >= H_max:
-            raise RunError(f"the kernel support of the initial smoothing lengths ({self.kernel.gamma * p.h.max():.4g}) "
+        h_max0 = domain.max(float(p.h.max()) if p.n else 0.0)
+        if self.kernel.gamma * h_max0 >= H_max:
+            raise RunError(f"the kernel support of the initial smoothing lengths ({self.kernel.gamma * h_max0:.4g}) "
                            f"does not fit in half the periodic box ({H_max:.4g}); use more particles or a larger box")
         self.particles = p
         X, T_ion = sph["H_mass_fraction"], sph["H_ionization_temperature"]
@@ -119,10 +128,10 @@ class Simulation:
         self.drift_since_sort = 0.0
         self.timers = {"tree": 0.0, "density": 0.0, "gradient": 0.0, "force": 0.0, "other": 0.0}
         self.updates = 0
+        self.n_total = domain.sum(p.n)
         self.step = 0
         self.ti_current = 0
         self.t_drifted = self.timeline.time_begin
-        self.all_active = np.arange(p.n, dtype=np.int32)
         self.global_timestep = ti["global_timestep"]
         self._feedback = []
         self.snapshots = []
@@ -138,6 +147,28 @@ class Simulation:
         self.invariants = None          # an InvariantChecker in check mode
         self.limiter = ti["time_step_limiter"] and not self.global_timestep
 
+    @property
+    def all_active(self) -> np.ndarray:
+        return np.arange(self.particles.n, dtype=np.int32)
+
+    def adopt(self, particles: ParticleSet) -> None:
+        """Make `particles` this process's particle set (after an MPI migration) and rebind the scheme."""
+        self.particles = particles
+        self.hydro = self.scheme.bind(particles, self.kernel, self.core_params, self.hydro.params, self.gamma)
+
+    def run_stage(self, hydro, tree, active, stage: str, h_seen=None) -> None:
+        """One hydro stage (sphcore.domain.STAGES) of `hydro` for the active particles, timed."""
+        t0 = wallclock.perf_counter()
+        if stage == "density":
+            hydro.density(tree, active, h_seen)
+        elif stage == "convert":
+            hydro.convert_quantities()
+        elif stage == "gradient":
+            hydro.gradient(tree, active)
+        else:
+            hydro.force(tree, active)
+        self.timers["density" if stage == "convert" else stage] += wallclock.perf_counter() - t0
+
     # -- outputs ---------------------------------------------------------------------------------
     def hydro_scheme_attributes(self) -> dict:
         sph = self.scene.sections["SPH"]
@@ -151,9 +182,9 @@ class Simulation:
 
     def statistics(self) -> dict:
         """Conserved quantities for statistics.txt, with the effects' columns (E_pot, E_rad)."""
-        stats = compute_statistics(self.particles)
+        stats = compute_statistics(self.particles, comm=self.domain.comm)
         for effect in self.effects:
-            stats.update(effect.statistics(self))
+            stats.update({k: self.domain.sum(v) for k, v in effect.statistics(self).items()})
         return stats
 
     def write_crash_snapshot(self) -> Path:
@@ -165,12 +196,17 @@ class Simulation:
         return path
 
     def write_snapshot(self, index: int, t: float):
+        """Snapshot `index` at time t (under MPI: gathered to the root rank, which writes it)."""
         snap = self.scene.sections["Snapshots"]
         path = self.output_dir / snapshot_name(snap["basename"], index)
-        if not np.all(np.isfinite(self.particles.u)) or not np.all(np.isfinite(self.particles.x)):
+        finite = np.all(np.isfinite(self.particles.u)) and np.all(np.isfinite(self.particles.x))
+        if not self.domain.min(bool(finite)):
             raise RunError(f"refusing to write {path}: non-finite particle values")
         overwrite = self.overwrite or (self._overwrite_from is not None and index >= self._overwrite_from)
-        write_snapshot(path, self.particles, time=t, step=self.step, units=self.units,
+        everyone = self.domain.gather(self.particles)
+        if everyone is None:
+            return path
+        write_snapshot(path, everyone, time=t, step=self.step, units=self.units,
                        parameters=self.scene.sections, hydro_scheme=self.hydro_scheme_attributes(),
                        run_name=Path(self.scene.path).stem, overwrite=overwrite)
         return path
@@ -178,31 +214,20 @@ class Simulation:
     # -- the steps -------------------------------------------------------------------------------
     def _sort_and_build_tree(self):
         t0 = wallclock.perf_counter()
-        p = self.particles
-        perm, self.tree_keys = morton_order(p.x, p.box_size, p.periodic, p.dim)
-        p.reorder(perm)
-        self.tree = Tree(p.x, self.kernel.gamma * p.h, self.tree_keys, p.box_size, p.periodic)
+        self.domain.sort(self)
         self.drift_since_sort = 0.0
         self.timers["tree"] += wallclock.perf_counter() - t0
 
     def _hydro_loops(self, active):
-        t0 = wallclock.perf_counter()
-        self.hydro.density(self.tree, active)
-        t1 = wallclock.perf_counter()
-        self.hydro.gradient(self.tree, active)
-        t2 = wallclock.perf_counter()
-        self.hydro.force(self.tree, active)
-        t3 = wallclock.perf_counter()
-        self.timers["density"] += t1 - t0
-        self.timers["gradient"] += t2 - t1
-        self.timers["force"] += t3 - t2
+        self.domain.loops(self, active, ("density", "gradient", "force"))
         self.updates += len(active)
 
     def _drift_to(self, t: float):
         dt = t - self.t_drifted
         if dt > 0:
             v = self.particles.v_full
-            self.drift_since_sort += dt * float(np.sqrt(np.max(np.einsum("ij,ij->i", v, v))))
+            v2_max = float(np.max(np.einsum("ij,ij->i", v, v))) if len(v) else 0.0
+            self.drift_since_sort += dt * float(np.sqrt(self.domain.max(v2_max)))
             self.hydro.drift(dt)
             self.t_drifted = t
 
@@ -237,7 +262,7 @@ class Simulation:
             raise RunError(f"time-step {dt[k].tolist()} of particles {p.ids[active][k].tolist()} is shorter "
                            f"than 4 ticks of the time-line")
         if self.global_timestep:
-            bins[:] = bins.min()
+            bins[:] = self.domain.min(int(bins.min()) if bins.size else 127)
         cap = p.min_ngb_bin[active] if self.limiter else None
         return constrain_bins(bins, p.time_bin[active], self.ti_current, cap)
 
@@ -246,11 +271,11 @@ class Simulation:
         Returns the inactive particles whose new step starts now (they join kick1)."""
         p = self.particles
         # only a particle more than 2 bins below the longest step can mark a neighbour
-        could_mark = starting[p.time_bin[starting].astype(np.int64) + 2 < int(p.time_bin.max())]
-        if could_mark.size == 0:
+        bin_max = self.domain.max(int(p.time_bin.max()) if p.n else 0)
+        could_mark = starting[p.time_bin[starting].astype(np.int64) + 2 < bin_max]
+        if not self.domain.any(could_mark.size):
             return could_mark
-        marks = limiter_marks(self.tree, p.x, self.kernel.gamma * p.h, p.time_bin,
-                              np.ascontiguousarray(could_mark, dtype=np.int32))
+        marks = self.domain.limiter_marks(self, could_mark)
         marked = np.flatnonzero(marks < 127).astype(np.int32)
         if marked.size == 0:
             return marked
@@ -325,11 +350,13 @@ class Simulation:
         heated = []
         for ids, u_new in self._feedback:
             pos = np.searchsorted(p.ids, ids, sorter=order)
-            idx = order[np.minimum(pos, p.n - 1)]
-            if np.any(p.ids[idx] != ids):
-                raise RunError(f"feedback: no particle with id(s) {ids[p.ids[idx] != ids][:5].tolist()}")
-            self.hydro.feedback_reset(idx, np.broadcast_to(u_new, idx.shape))
-            heated.append(idx)
+            idx = order[np.minimum(pos, p.n - 1)] if p.n else np.zeros(len(ids), dtype=np.int64)
+            found = p.ids[idx] == ids if p.n else np.zeros(len(ids), dtype=bool)
+            if self.domain.size == 1 and not found.all():
+                raise RunError(f"feedback: no particle with id(s) {ids[~found][:5].tolist()}")
+            # under MPI every rank heats the particles it owns
+            self.hydro.feedback_reset(idx[found], np.broadcast_to(u_new, idx.shape)[found])
+            heated.append(idx[found])
         self._feedback = []
         return np.concatenate(heated).astype(np.int32)
 
@@ -350,12 +377,7 @@ class Simulation:
         self.synchronised = 0
         self._sort_and_build_tree()
         active = self.all_active
-        t0 = wallclock.perf_counter()
-        self.hydro.density(self.tree, active)
-        self.hydro.convert_quantities()
-        if self.scheme.extra_init_density:
-            self.hydro.density(self.tree, active)
-        self.timers["density"] += wallclock.perf_counter() - t0
+        self.domain.loops(self, active, ("density", "convert") + (("density",) if self.scheme.extra_init_density else ()))
         self._hydro_loops(active)
         self._after_force(active)
         self.updates = 0
@@ -370,17 +392,19 @@ class Simulation:
     def next_step_end(self) -> int:
         """ti_end_min: the earliest end of any particle's current step."""
         dti = dti_of_bin(self.particles.time_bin)
-        return int(((self.ti_current // dti + 1) * dti).min())
+        local = int(((self.ti_current // dti + 1) * dti).min()) if dti.size else MAX_NR_TIMESTEPS
+        return self.domain.min(local)
 
     def advance(self):
         """One step to the next step end: drift all, loops and kick2 of the active particles,
         their new time-steps, the limiter, kick1. Returns (dt, number of active particles)."""
-        p = self.particles
         tl = self.timeline
         ti_next = self.next_step_end()
         self._drift_to(tl.time(ti_next))
-        if self.drift_since_sort > RESORT_DRIFT_FRACTION * p.h.min():
+        h_min = self.domain.min(float(self.particles.h.min()) if self.particles.n else np.inf)
+        if self.drift_since_sort > RESORT_DRIFT_FRACTION * h_min:
             self._sort_and_build_tree()
+        p = self.particles
         dti = dti_of_bin(p.time_bin)
         active = np.flatnonzero(ti_next % dti == 0).astype(np.int32)
         self._hydro_loops(active)
@@ -476,7 +500,12 @@ class Simulation:
         the time limit ended the run early, after writing a restart file)."""
         sec = self.scene.sections
         stats_cfg, tl = sec["Statistics"], self.timeline
-        self.output_dir.mkdir(parents=True, exist_ok=True)
+        root, domain = self.domain.is_root, self.domain
+        if resume and not domain.supports_restarts:
+            raise RunError("restarting is not supported under MPI yet: continue the run with one process")
+        restarts = sec["Restarts"]["enable"] and domain.supports_restarts
+        if root:
+            self.output_dir.mkdir(parents=True, exist_ok=True)
         if resume:
             self.restore()
             resume_step = self.step
@@ -485,16 +514,23 @@ class Simulation:
                                        tl.time_begin, tl.time_end)
             self.stat_times = _schedule(stats_cfg["time_first"], stats_cfg["delta_time"], tl.time_begin, tl.time_end)
             resume_step = None
-        stats_file = StatisticsFile(self.output_dir / f"{stats_cfg['energy_file_name']}.txt", self.units,
-                                    gamma=self.gamma, overwrite=self.overwrite, resume_step=resume_step)
-        steps_file = TimestepsFile(self.output_dir / f"{stats_cfg['timestep_file_name']}.txt",
-                                   info={"Hydrodynamic scheme": self.scheme.name,
-                                         "Hydrodynamic kernel": self.kernel.name,
-                                         "Number of particles": self.particles.n,
-                                         "Number of threads": os.environ.get("OMP_NUM_THREADS", "all")},
-                                   overwrite=self.overwrite, resume_step=resume_step)
+        if root:
+            stats_file = StatisticsFile(self.output_dir / f"{stats_cfg['energy_file_name']}.txt", self.units,
+                                        gamma=self.gamma, overwrite=self.overwrite, resume_step=resume_step)
+            info = {"Hydrodynamic scheme": self.scheme.name, "Hydrodynamic kernel": self.kernel.name,
+                    "Number of particles": self.n_total,
+                    "Number of threads": os.environ.get("OMP_NUM_THREADS", "all")}
+            if domain.size > 1:
+                info["Number of MPI ranks"] = domain.size
+            steps_file = TimestepsFile(self.output_dir / f"{stats_cfg['timestep_file_name']}.txt", info=info,
+                                       overwrite=self.overwrite, resume_step=resume_step)
+        else:
+            stats_file = steps_file = _NoFile()
+        if domain.comm is not None:
+            domain.comm.Barrier()          # the root has made the output folder
         self._start = self._last_restart_wall = wallclock.perf_counter()
-        bar = _progress_bar(tl.time_end - tl.time_begin, self.progress, tl.time(self.ti_current) - tl.time_begin)
+        bar = _progress_bar(tl.time_end - tl.time_begin, self.progress and root,
+                            tl.time(self.ti_current) - tl.time_begin)
         stopped = None
         with stats_file, steps_file, _stop_on_signals(self), _output_errors(self):
             if not resume:
@@ -509,28 +545,40 @@ class Simulation:
                 dt, n_upd = self.advance()
                 t_now = tl.time(self.ti_current)
                 bins = self.particles.time_bin
-                steps_file.write(self.step, t_now, dt, int(bins.min()), int(bins.max()), n_upd,
+                bin_min = domain.min(int(bins.min()) if bins.size else 127)
+                bin_max = domain.max(int(bins.max()) if bins.size else 0)
+                n_upd = domain.sum(n_upd)
+                domain.check_ids(self)
+                steps_file.write(self.step, t_now, dt, bin_min, bin_max, n_upd,
                                  1e3 * (wallclock.perf_counter() - t_step))
                 self._outputs(t_now, stats_file)
-                bar.advance(dt, self.step, self.updates / max(self.wall_time(), 1e-9))
+                bar.advance(dt, self.step, self.updates * domain.size / max(self.wall_time(), 1e-9))
                 if self._stop is None and self._time_limit_reached():
                     self._stop = "time limit"
+                if domain.size > 1:       # every rank stops at the same step
+                    reasons = [r for r in domain.comm.allgather(self._stop) if r is not None]
+                    self._stop = reasons[0] if reasons else None
                 if self._stop is not None:
-                    if self.ti_current < MAX_NR_TIMESTEPS:
+                    if restarts and self.ti_current < MAX_NR_TIMESTEPS:
                         self.write_restart()
                     stopped = self._stop
                     break
-                if self.ti_current < MAX_NR_TIMESTEPS and self._checkpoint_due():
+                if restarts and self.ti_current < MAX_NR_TIMESTEPS and self._checkpoint_due():
                     self.write_restart()
-            if stopped is None and sec["Restarts"]["onexit"]:
+            if restarts and stopped is None and sec["Restarts"]["onexit"]:
                 self.write_restart()
         bar.close()
-        wall = self.wall_time()
-        summary = {"steps": self.step, "updates": self.updates, "wall_time": wall,
-                   "updates_per_second": self.updates / wall if wall > 0 else 0.0,
+        wall = domain.max(self.wall_time())
+        updates = domain.sum(self.updates)
+        summary = {"steps": self.step, "updates": updates, "wall_time": wall,
+                   "updates_per_second": updates / wall if wall > 0 else 0.0,
                    "snapshots": list(self.snapshots), "timers": dict(self.timers),
-                   "n_particles": self.particles.n, "time": tl.time(self.ti_current),
-                   "limited": self.limited, "synchronised": self.synchronised}
+                   "n_particles": self.n_total, "time": tl.time(self.ti_current),
+                   "limited": domain.sum(self.limited), "synchronised": domain.sum(self.synchronised)}
+        if domain.size > 1:
+            summary["ranks"] = domain.size
+            summary["rank_timers"] = domain.comm.allgather({**self.timers, **domain.timers(),
+                                                            "updates": self.updates, "particles": self.particles.n})
         if stopped:
             summary["stopped"] = stopped
         return summary
@@ -591,6 +639,19 @@ def _schedule(first: float, delta: float, t_begin: float, t_end: float) -> list:
         if t >= t_begin:
             times.append(min(t, t_end))
         k += 1
+
+
+class _NoFile:
+    """Stands in for statistics.txt and timesteps.txt on the MPI ranks that do not write them."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def write(self, *args, **kwargs):
+        pass
 
 
 class _progress_bar:

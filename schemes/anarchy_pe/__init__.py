@@ -50,7 +50,9 @@ SCHEME = Scheme(
                   description="Co-moving entropies (A = P / rho^gamma) of the particles (predicted)"),
         FieldSpec("dA_dt", units=ENTROPY_RATE,
                   description="Rates of change of the entropies (dissipative heating only)"),
-        FieldSpec("At", units=ENTROPY_WEIGHT,
+        # 3.4 step 1: provisional weights At = u^(1/gamma), taken from `u` by the density pass
+        # while At < 0; convert_quantities sets the true weights
+        FieldSpec("At", units=ENTROPY_WEIGHT, initial=-1.0,
                   description="Pressure-entropy weight A^(1/gamma) (negative: not yet converted)"),
         FieldSpec("Y", units={"M": 0.6, "L": -0.6, "t": -1.2},
                   description="Weighted sum Y = sum_j m_j A_j^(1/gamma) W_ij (3D units)"),

@@ -11,7 +11,7 @@ weight, Y = sum_j m_j At_j W_ij, rhobar = Y / At_i, Pbar = A rhobar^gamma (= Y^g
 (A, rhobar) (3.1). The core's `u` always holds u(A, rhobar), `P` holds Pbar.
 
 Start-up (3.4): until convert_quantities the weights are provisional, At = u^(1/gamma). The field
-`At` is set to -1 ("not converted") when the fields are bound and the density pass then takes the
+`At` starts at -1 ("not converted"; its FieldSpec's initial value) and the density pass then takes the
 weight from the IC `u`; convert_quantities sets A from (u, rhobar) and the true At, after which the
 core reruns the density loop (Scheme.extra_init_density). prepare_gradient does nothing for a
 particle that is not yet converted (it would otherwise overwrite the IC `u` with u(A = 0)).
@@ -112,9 +112,6 @@ cdef int scheme_fill_fields(SchemeFields* s, object p) except -1:
     s.F = field_ptr(p, "F", 1)
     s.b = field_ptr(p, "b", 1)
     s.K = field_ptr(p, "K", 1)
-    # 3.4 step 1: provisional weights At = u^(1/gamma), taken from `u` by the density pass
-    # while At < 0 (gamma is not known here); convert_quantities sets the true weights.
-    p["At"][:] = -1.0
     return 0
 
 

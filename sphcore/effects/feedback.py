@@ -52,13 +52,7 @@ class Feedback(Effect):
         """Ids of the particles heated by one event."""
         if self.ids.size:
             return self.ids
-        p = sim.particles
-        d = p.x - self.position
-        for k in range(p.dim):
-            if p.periodic[k]:
-                d[:, k] -= p.box_size[k] * np.round(d[:, k] / p.box_size[k])
-        nearest = np.argsort(np.einsum("ij,ij->i", d, d), kind="stable")[: self.params["number_of_particles"]]
-        return p.ids[nearest]
+        return sim.domain.nearest_ids(sim.particles, self.position, self.params["number_of_particles"])
 
     def feedback(self, sim, t_prev: float, t_now: float):
         self.calls += 1

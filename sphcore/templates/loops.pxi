@@ -218,10 +218,12 @@ cdef int density_pass(Ctx* x, const TreeData* t, const int* leaves, int n_leaves
     return -failed[0]
 
 
-def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
+def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, h_seen=None):
     """Density loop with the smoothing-length iteration for the active particles (tree order
     indices), then the scheme's prepare hook. Returns the number of iterations used; raises
-    RuntimeError naming the particles that did not converge."""
+    RuntimeError naming the particles that did not converge. `h_seen` (optional float array over
+    all particles) receives, for the active ones, the largest h at which their sums were taken
+    (an MPI rank checks with it that its halo covered every iteration)."""
     cdef Ctx* x = &state.x
     cdef int n = x.c.n, n_act = active.shape[0], k
     pending_arr = np.zeros(n, dtype=np.uint8)
@@ -235,6 +237,9 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
     refit(state, tree)
     cdef int passes = 0
     todo = np.flatnonzero(pending_arr)
+    h_arr = state.particles.h
+    if h_seen is not None:
+        h_seen[todo] = h_arr[todo]
     while todo.size and passes < x.cp.max_iterations:
         leaves = active_groups(tree, todo)
         with nogil:
@@ -244,6 +249,8 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
                     raise MemoryError("density loop: out of memory for neighbour candidates")
         passes += 1
         todo = np.flatnonzero(pending_arr)
+        if h_seen is not None:
+            h_seen[todo] = np.maximum(h_seen[todo], h_arr[todo])
     if todo.size:
         from sphcore.run_errors import SmoothingLengthError
         ids = state.particles.ids[todo[:10]].tolist()

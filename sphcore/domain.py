@@ -1,0 +1,103 @@
+"""Which particles this process owns, and the operations that cross process boundaries.
+
+A `Simulation` asks its domain to order the particles along the space-filling curve, to run the
+hydro loops, to find the time-step limiter's marks and to reduce, gather and check across
+processes. `SerialDomain` is the single-process case: one process owns every particle and every
+reduction is the identity. The MPI decomposition (drivers/mpi_domain.py) implements the same
+methods, so neither the integrator nor any scheme plugin knows whether it runs under MPI.
+"""
+from __future__ import annotations
+
+import time as wallclock
+
+import numpy as np
+
+from .neighbours import Tree, limiter_marks, morton_order
+
+#: The stages `Domain.loops` runs, as names of the bound scheme's loops (`convert` is SWIFT's
+#: convert_quantities, run once after the first density pass).
+STAGES = ("density", "convert", "gradient", "force")
+
+
+class SerialDomain:
+    """Every particle in this process."""
+
+    rank, size, is_root, comm = 0, 1, True, None
+    supports_restarts = True
+
+    def sum(self, value):
+        return value
+
+    def min(self, value):
+        return value
+
+    def max(self, value):
+        return value
+
+    def any(self, flag) -> bool:
+        return bool(flag)
+
+    def part(self) -> tuple[int, int]:
+        """(this rank, number of ranks): the share of the initial conditions it loads."""
+        return 0, 1
+
+    def validate(self, ics) -> None:
+        ics.validate()
+
+    def sort(self, sim) -> None:
+        """Put the particles in curve order and build the tree over them."""
+        p = sim.particles
+        perm, sim.tree_keys = morton_order(p.x, p.box_size, p.periodic, p.dim, p.ids)
+        p.reorder(perm)
+        sim.tree = Tree(p.x, sim.kernel.gamma * p.h, sim.tree_keys, p.box_size, p.periodic)
+
+    def loops(self, sim, active, stages) -> None:
+        """Run the hydro stages (names from STAGES) for the active particles."""
+        for stage in stages:
+            sim.run_stage(sim.hydro, sim.tree, active, stage)
+
+    def limiter_marks(self, sim, markers) -> np.ndarray:
+        """Time-step limiter marks of every particle from the markers (indices) starting a step."""
+        p = sim.particles
+        H = sim.kernel.gamma * p.h
+        return limiter_marks(sim.tree, p.x, p.time_bin, np.ascontiguousarray(p.x[markers]),
+                             np.ascontiguousarray(H[markers]), np.ascontiguousarray(p.time_bin[markers]))
+
+    def nearest_ids(self, particles, centre, count: int) -> np.ndarray:
+        """Ids of the `count` particles nearest to `centre` (minimum image; ties in curve order)."""
+        d2 = distance2(particles, centre)
+        return particles.ids[np.argsort(d2, kind="stable")[:count]]
+
+    def gather(self, particles):
+        """All particles (in curve order) on the root rank, None elsewhere."""
+        return particles
+
+    def check_ids(self, sim) -> None:
+        """Debug check that no particle was lost or duplicated (a no-op in one process)."""
+
+    def timers(self) -> dict:
+        return {}
+
+
+def distance2(particles, centre) -> np.ndarray:
+    d = particles.x - np.asarray(centre, dtype=float)
+    for k in range(particles.dim):
+        if particles.periodic[k]:
+            d[:, k] -= particles.box_size[k] * np.round(d[:, k] / particles.box_size[k])
+    return np.einsum("ij,ij->i", d, d)
+
+
+def timed(timers: dict, key: str):
+    """Context manager adding the wall time of its block to timers[key]."""
+    return _Timed(timers, key)
+
+
+class _Timed:
+    def __init__(self, timers, key):
+        self.timers, self.key = timers, key
+
+    def __enter__(self):
+        self.t0 = wallclock.perf_counter()
+
+    def __exit__(self, *exc):
+        self.timers[self.key] = self.timers.get(self.key, 0.0) + wallclock.perf_counter() - self.t0
