@@ -1,0 +1,143 @@
+"""`mpiexec -n N sph run`: the MPI decomposition reproduces the serial run bit for bit.
+
+"Round-off" here is zero: the loops of every rank visit each particle's neighbours in the serial
+(key, id) order over own and halo particles, so every floating-point sum is the serial one. The
+tests therefore compare every snapshot field, particle by particle (matched by id), for exact
+equality, and the particle order of the gathered snapshot too. They run 2 and 4 ranks on the two
+cores of the CI machine (oversubscribed), with individual time-steps, the time-step limiter and the
+debug check that no particle is lost or duplicated by a migration (--check-ids).
+"""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from sphcore.ic_file import write_ic_file
+from sphcore.problems import sedov_blast
+
+pytestmark = pytest.mark.mpi
+
+ROOT = Path(__file__).resolve().parents[2]
+BIN = Path(sys.executable).parent
+SCHEMES = ("traditional", "sphenix", "anarchy-pe")
+
+
+def sph(args, ranks=None, timeout=600):
+    """Run `sph ARGS` (under `mpiexec -n ranks` when given) with one OpenMP thread."""
+    cmd = [str(BIN / "sph"), *args, "--no-progress", "--threads", "1"]
+    if ranks:
+        assert (BIN / "mpiexec").exists(), "mpiexec missing: install the package with the [mpi] extra"
+        cmd = [str(BIN / "mpiexec"), "-n", str(ranks), *cmd]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, cwd=ROOT)
+
+
+def read(path):
+    with h5py.File(path, "r") as f:
+        gas = f["PartType0"]
+        return {name: gas[name][...] for name in gas}, float(f["Header"].attrs["Time"][0])
+
+
+def assert_identical(serial, parallel):
+    (a, ta), (b, tb) = read(serial), read(parallel)
+    assert ta == tb
+    assert sorted(a) == sorted(b)
+    assert np.array_equal(a["ParticleIDs"], b["ParticleIDs"]), "gathered snapshot not in serial order"
+    for name in a:
+        assert np.array_equal(a[name], b[name]), f"{name} differs from the serial run"
+
+
+def run_pair(tmp_path, config, scheme, ranks, snapshot, *sets):
+    overrides = [x for s in sets for x in ("--set", s)]
+    serial = tmp_path / f"{scheme}_serial"
+    if not (serial / snapshot).exists():
+        done = sph(["run", f"configs/{config}", "--scheme", scheme, "--output-dir", str(serial), *overrides])
+        assert done.returncode == 0, done.stderr
+    out = tmp_path / f"{scheme}_{ranks}"
+    done = sph(["run", f"configs/{config}", "--scheme", scheme, "--output-dir", str(out), "--check-ids",
+                "--summary-json", str(out / "summary.json"), *overrides], ranks=ranks)
+    assert done.returncode == 0, done.stderr
+    assert_identical(serial / snapshot, out / snapshot)
+    return json.loads((out / "summary.json").read_text())
+
+
+@pytest.mark.parametrize("ranks", [2, 4])
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_sedov_3d_matches_serial(tmp_path_factory, scheme, ranks):
+    """3D Sedov blast, individual time-steps: bins spread over several levels, the limiter wakes
+    particles ahead of the shock, particles migrate between ranks at re-sorts."""
+    tmp = tmp_path_factory.mktemp(f"sedov_{scheme}_{ranks}")
+    summary = run_pair(tmp, "sedov_3d.yml", scheme, ranks, "sedov_0005.hdf5",
+                       "InitialConditions:resolution=16")
+    assert summary["ranks"] == ranks
+    assert all(r["particles"] > 0 for r in summary["rank_timers"])
+    assert sum(r["halo_particles"] for r in summary["rank_timers"]) > 0
+
+
+@pytest.mark.parametrize("ranks", [2, 4])
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_sod_3d_matches_serial(tmp_path_factory, scheme, ranks):
+    """3D Sod shock tube: the gas streams across rank boundaries, so particles migrate."""
+    tmp = tmp_path_factory.mktemp(f"sod_{scheme}_{ranks}")
+    summary = run_pair(tmp, "sod_shock_3d.yml", scheme, ranks, "sodShock_0001.hdf5",
+                       "InitialConditions:resolution=16", "TimeIntegration:time_end=0.1",
+                       "Snapshots:delta_time=0.1")
+    assert sum(r["migrated"] for r in summary["rank_timers"]) > 0
+
+
+def test_feedback_and_limiter_match_serial(tmp_path):
+    """A thermal feedback event (targets chosen across ranks by distance) whose heated particles
+    wake their neighbours through the limiter on other ranks."""
+    summary = run_pair(tmp_path, "feedback_event_3d.yml", "sphenix", 2, "feedback_0002.hdf5",
+                       "InitialConditions:resolution=10", "TimeIntegration:time_end=2e-5")
+    assert summary["limited"] > 0
+
+
+def test_ic_file_read_in_slices(tmp_path):
+    """A SWIFT IC file: each rank reads only its slice; the run matches the serial one."""
+    ics = sedov_blast.generate(3, resolution=12)
+    write_ic_file(tmp_path / "sedov.hdf5", ics)
+    scene = (ROOT / "configs/sedov_3d.yml").read_text().replace("generator:  sedov_blast",
+                                                                   "file_name: sedov.hdf5\n  # generator: none")
+    lines = [line for line in scene.splitlines() if not line.strip().startswith(("resolution:", "layout:",
+                                                                                 "dimension:"))]
+    (tmp_path / "scene.yml").write_text("\n".join(lines) + "\n")
+    outs = []
+    for ranks in (None, 2):
+        out = tmp_path / f"out_{ranks}"
+        done = sph(["run", str(tmp_path / "scene.yml"), "--output-dir", str(out),
+                    "--set", "TimeIntegration:time_end=0.01"], ranks=ranks)
+        assert done.returncode == 0, done.stderr
+        outs.append(out / "sedov_0001.hdf5")
+    assert_identical(*outs)
+
+
+def test_rank_failure_stops_every_rank_with_its_message(tmp_path):
+    """dt_min above the blast centre's time-step fails on the rank that owns the centre only: the
+    run stops (no hang) with that rank's message."""
+    done = sph(["run", "configs/sedov_3d.yml", "--output-dir", str(tmp_path),
+                "--set", "InitialConditions:resolution=12", "--set", "TimeIntegration:dt_min=9e-3"],
+               ranks=2, timeout=120)
+    assert done.returncode != 0
+    assert "error on rank" in done.stderr and "dt_min" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_bad_ics_reported_once(tmp_path):
+    """A NaN mass in one rank's slice of an IC file: every rank stops, the message is printed once."""
+    write_ic_file(tmp_path / "bad.hdf5", sedov_blast.generate(3, resolution=12))
+    with h5py.File(tmp_path / "bad.hdf5", "r+") as f:
+        f["PartType0/Masses"][3] = np.nan
+    scene = (ROOT / "configs/sedov_3d.yml").read_text().replace("generator:  sedov_blast", "file_name: bad.hdf5")
+    lines = [line for line in scene.splitlines() if not line.strip().startswith(("resolution:", "layout:",
+                                                                                 "dimension:"))]
+    (tmp_path / "scene.yml").write_text("\n".join(lines) + "\n")
+    done = sph(["run", str(tmp_path / "scene.yml"), "--output-dir", str(tmp_path / "out")], ranks=2, timeout=120)
+    assert done.returncode != 0
+    assert done.stderr.count("'m' is NaN") == 1, done.stderr
+    assert not (tmp_path / "out" / "sedov_0000.hdf5").exists()
