@@ -91,6 +91,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--sedov-resolution", type=int, default=32, help="3D Sedov resolution for the "
                        "individual vs global time-step comparison")
     bench.add_argument("--output", help="also write the report (Markdown) to this file")
+    bench.add_argument("--mpi", action="store_true",
+                       help="instead: the 3D Sedov on 1, 2 and 4 MPI ranks (time per step, communication "
+                            "share, imbalance)")
+    bench.add_argument("--ranks", default="1,2,4", help="with --mpi: comma-separated rank counts")
+    bench.add_argument("--mpi-resolution", type=int, default=48, help="with --mpi: 3D Sedov resolution")
+    bench.add_argument("--mpi-time-end", type=float, default=0.02, help="with --mpi: end time of the runs")
+    bench.add_argument("--repeats", type=int, default=3, help="with --mpi: runs per configuration (median)")
     return parser
 
 
@@ -114,6 +121,9 @@ def main(argv=None) -> int:
         if args.command == "check":
             from drivers.check import check_command
             return check_command(args)
+        if args.command == "bench" and args.mpi:
+            from drivers.bench_mpi import mpi_bench_command
+            return mpi_bench_command(args)
         if args.command == "bench":
             from drivers.bench import bench_command
             return bench_command(args)

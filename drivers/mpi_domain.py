@@ -64,17 +64,20 @@ class RowLayout:
 
 
 class Halo:
-    """One step's merged set (own + halo particles in curve order) and who sent what to whom."""
+    """One step's working set (own particles near the active ones, plus the halo, in curve order)
+    and who sent what to whom."""
 
-    def __init__(self, merged, keys, own_idx, halo_idx, exports, sources, halo_active, own_active):
-        self.merged = merged          # ParticleSet of own and halo particles, (key, id) order
-        self.keys = keys              # their Morton keys
-        self.own_idx = own_idx        # merged index of each own particle
-        self.halo_idx = halo_idx      # merged index of each received particle (receive order)
-        self.exports = exports        # per rank: own indices sent to it
-        self.sources = sources        # per rank: slice of the receive order it sent
+    def __init__(self, merged, keys, local, merged_of_own, halo_idx, exports, sources, halo_active,
+                 own_active):
+        self.merged = merged            # ParticleSet of the working set, (key, id) order
+        self.keys = keys                # their Morton keys
+        self.local = local              # own particles in the working set (own indices)
+        self.merged_of_own = merged_of_own  # working-set index of each own particle (-1: absent)
+        self.halo_idx = halo_idx        # working-set index of each received particle (receive order)
+        self.exports = exports          # per rank: own indices sent to it
+        self.sources = sources          # per rank: slice of the receive order it sent
         self.halo_active = halo_active  # received particles that are active this step
-        self.own_active = own_active  # own particles that are active this step
+        self.own_active = own_active    # own particles that are active this step
 
 
 class MPIDomain:
@@ -256,15 +259,19 @@ class MPIDomain:
             self._timers["halo_retries"] += 1
         own = sim.particles
         for name in own.field_names():
-            own[name] = halo.merged[name][halo.own_idx]
+            own[name][halo.local] = halo.merged[name][halo.merged_of_own[halo.local]]
         self.work += len(active)
 
-    def _exchange_halo(self, sim, active, margin) -> Halo:
+    def _exchange_halo(self, sim, active, margin) -> "Halo":
+        """The step's working set: every particle, own or remote, within reach of this rank's
+        active particles (own ones far from any active particle are left out: the cost of a step
+        follows its active particles), in the serial curve order."""
         own = sim.particles
-        H = sim.kernel.gamma * own.h
-        lo, hi, R = self._boxes(own.x[active], margin * H[active])
-        boxes = self.comm.allgather((lo, hi, R))
-        idx, dest = self._send_near(own, own.x, margin * H, boxes)
+        reach = margin * sim.kernel.gamma * own.h
+        boxes = self.comm.allgather(self._boxes(own.x[active], reach[active]))
+        idx, dest = self._send_near(own, own.x, reach, boxes)
+        lo, hi, R = boxes[self.rank]
+        local = np.flatnonzero(points_near_boxes(own.x, reach, lo, hi, R, own.box_size, own.periodic))
         is_active = np.zeros(own.n, dtype=np.uint8)
         is_active[active] = 1
         layout = RowLayout.of(own, [("sort_key", np.uint64, 1), ("active", np.uint8, 1)])
@@ -273,38 +280,43 @@ class MPIDomain:
         received, sources = self._alltoallv(layout.pack(arrays, idx), dest)
         came = layout.unpack(received)
         self._timers["halo_particles"] += len(received)
-        n = own.n + len(received)
-        keys = np.concatenate([sim.tree_keys, came["sort_key"]])
-        perm = curve_order(keys, np.concatenate([own.ids, came["ids"]]))
-        merged = own.empty_like(n)
-        for name in own.field_names():
-            merged[name] = np.concatenate([own[name], came[name]])[perm]
+        n_local, n = local.size, local.size + len(received)
+        keys = np.concatenate([sim.tree_keys[local], came["sort_key"]])
+        perm = curve_order(keys, np.concatenate([own.ids[local], came["ids"]]))
         inv = np.empty(n, dtype=np.int64)
         inv[perm] = np.arange(n)
-        order = np.argsort(dest, kind="stable")
-        exports = [np.sort(idx[order][dest[order] == r]) for r in range(self.size)]
-        return Halo(merged, keys[perm], inv[:own.n], inv[own.n:], exports, sources,
+        merged = own.empty_like(n)
+        for name in own.field_names():
+            arr = merged[name]
+            arr[inv[:n_local]] = own[name][local]
+            arr[inv[n_local:]] = came[name]
+        merged_of_own = np.full(own.n, -1, dtype=np.int64)
+        merged_of_own[local] = inv[:n_local]
+        exports = [idx[dest == r] for r in range(self.size)]        # each in increasing index order
+        return Halo(merged, keys[perm], local, merged_of_own, inv[n_local:], exports, sources,
                     came["active"].astype(bool), is_active.astype(bool))
 
     def _run_stages(self, sim, halo, active, stages, margin) -> bool:
         """The stages on the merged set; False (on every rank) if a halo did not cover an h iteration."""
         m = halo.merged
         gamma = sim.kernel.gamma
-        hydro = sim.scheme.bind(m, sim.kernel, sim.core_params, sim.hydro.params, sim.gamma)
-        tree = Tree(m.x, gamma * m.h, halo.keys, m.box_size, m.periodic)
-        act = halo.own_idx[active].astype(np.int32)
+        act = halo.merged_of_own[active].astype(np.int32)
+        if act.size:          # a rank without active particles still joins every exchange
+            hydro = sim.scheme.bind(m, sim.kernel, sim.core_params, sim.hydro.params, sim.gamma)
+            tree = Tree(m.x, gamma * m.h, halo.keys, m.box_size, m.periodic)
         own_H = gamma * sim.particles.h[active]
         _, _, box_reach = self._boxes(sim.particles.x[active], margin * own_H)
         reach_of_active = np.repeat(box_reach, BOX_CHUNK)[:len(active)]
         for k, stage in enumerate(stages):
             if stage == "density":
                 h_seen = np.zeros(m.n)
-                sim.run_stage(hydro, tree, act, stage, h_seen)
+                if act.size:
+                    sim.run_stage(hydro, tree, act, stage, h_seen)
                 gathered = np.all(gamma * h_seen[act] <= reach_of_active)    # every iteration's sums
                 exported = np.all(gamma * m.h[act] <= margin * own_H)        # symmetric halo of others
                 if not self.min(bool(gathered and exported)):
                     return False
-            else:
+            elif act.size:
                 sim.run_stage(hydro, tree, act, stage)
             if k < len(stages) - 1:
                 self._refresh(halo)
@@ -318,7 +330,7 @@ class MPIDomain:
         dest = np.concatenate([np.full(s.size, r, dtype=np.int64) for r, s in enumerate(sel)])
         sel = np.concatenate(sel)
         arrays = {name: m[name] for name in m.field_names()}
-        received, _ = self._alltoallv(layout.pack(arrays, halo.own_idx[sel]), dest)
+        received, _ = self._alltoallv(layout.pack(arrays, halo.merged_of_own[sel]), dest)
         came = layout.unpack(received)
         slots = np.concatenate([halo.halo_idx[s][halo.halo_active[s]] for s in halo.sources])
         for name in m.field_names():

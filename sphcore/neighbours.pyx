@@ -161,71 +161,83 @@ cdef class Tree:
             self.data.box[k] = box_size[k]
             self.data.half_box[k] = 0.5 * box_size[k]
             self.data.periodic[k] = 1 if periodic[k] else 0
-        # iterative pre-order build: children always follow their parent
-        cdef int n_nodes = 0, s, e, ni, mid, bit, lo_i, hi_i, m
-        cdef unsigned long long mask
-        cdef TreeNode* node
-        stack = [(0, n, -1, 0, False)]
-        leaves = []
-        groups = []
-        while stack:
-            s, e, parent, side, grouped = stack.pop()
-            ni = n_nodes
-            n_nodes += 1
-            node = &self.data.nodes[ni]
-            node.start = s
-            node.count = e - s
-            node.left = -1
-            node.right = -1
-            if parent >= 0:
-                if side == 0:
-                    self.data.nodes[parent].left = ni
-                else:
-                    self.data.nodes[parent].right = ni
-            if not grouped and e - s <= self.group_size:
-                groups.append(ni)
-                grouped = True
-            if e - s <= leaf_size:
-                leaves.append(ni)
-                continue
-            if kv[s] == kv[e - 1]:
-                mid = (s + e) // 2
-            else:
-                bit = _highest_bit(kv[s] ^ kv[e - 1])
-                mask = (<unsigned long long> 1) << bit
-                lo_i, hi_i = s, e - 1          # first index with the bit set, by bisection
-                while lo_i < hi_i:
-                    m = (lo_i + hi_i) // 2
-                    if kv[m] & mask:
-                        hi_i = m
-                    else:
-                        lo_i = m + 1
-                mid = lo_i
-            stack.append((mid, e, ni, 1, grouped))
-            stack.append((s, mid, ni, 0, grouped))
-        self.data.n_nodes = n_nodes
-        # pre-order numbering puts leaves in curve order when sorted by start
-        leaves.sort(key=lambda l: self.data.nodes[l].start)
-        self._leaves_buf = np.asarray(leaves, dtype=np.int32)
-        cdef int[::1] lv = self._leaves_buf
-        self.data.leaves = &lv[0]
-        self.data.n_leaves = len(leaves)
-        for li in range(self.data.n_leaves):
-            node = &self.data.nodes[lv[li]]
-            for m in range(node.start, node.start + node.count):
-                lof[m] = li
-        groups.sort(key=lambda g: self.data.nodes[g].start)
-        self._groups_buf = np.asarray(groups, dtype=np.int32)
+        # iterative pre-order build, left child first: children follow their parent, and leaves
+        # and groups come out in curve order
+        self._leaves_buf = np.zeros(max(1, n), dtype=np.int32)
+        self._groups_buf = np.zeros(max(1, n), dtype=np.int32)
         self._group_of_buf = np.zeros(n, dtype=np.int32)
+        stack_buf = np.zeros((256, 4), dtype=np.int32)     # (start, end, parent, side | grouped << 1)
+        cdef int[::1] lv = self._leaves_buf
         cdef int[::1] gv = self._groups_buf
         cdef int[::1] gof = self._group_of_buf
+        cdef int[:, ::1] st = stack_buf
+        cdef int n_nodes = 0, n_leaves = 0, n_groups = 0, top = 1, s, e, ni, mid, bit, lo_i, hi_i, m
+        cdef int parent, flags, li, ls = leaf_size, gs = self.group_size
+        cdef bint grouped, overflow = False
+        cdef unsigned long long mask
+        cdef TreeNode* node
+        st[0, 0], st[0, 1], st[0, 2], st[0, 3] = 0, n, -1, 0
+        with nogil:
+            while top > 0:
+                top -= 1
+                s, e, parent, flags = st[top, 0], st[top, 1], st[top, 2], st[top, 3]
+                grouped = flags >> 1
+                ni = n_nodes
+                n_nodes += 1
+                node = &self.data.nodes[ni]
+                node.start = s
+                node.count = e - s
+                node.left = -1
+                node.right = -1
+                if parent >= 0:
+                    if flags & 1 == 0:
+                        self.data.nodes[parent].left = ni
+                    else:
+                        self.data.nodes[parent].right = ni
+                if not grouped and e - s <= gs:
+                    gv[n_groups] = ni
+                    n_groups += 1
+                    grouped = True
+                if e - s <= ls:
+                    lv[n_leaves] = ni
+                    n_leaves += 1
+                    continue
+                if kv[s] == kv[e - 1]:
+                    mid = (s + e) // 2
+                else:
+                    bit = _highest_bit(kv[s] ^ kv[e - 1])
+                    mask = (<unsigned long long> 1) << bit
+                    lo_i, hi_i = s, e - 1          # first index with the bit set, by bisection
+                    while lo_i < hi_i:
+                        m = (lo_i + hi_i) // 2
+                        if kv[m] & mask:
+                            hi_i = m
+                        else:
+                            lo_i = m + 1
+                    mid = lo_i
+                if top + 2 > 256:
+                    overflow = True
+                    break
+                st[top, 0], st[top, 1], st[top, 2], st[top, 3] = mid, e, ni, 1 | (grouped << 1)
+                st[top + 1, 0], st[top + 1, 1], st[top + 1, 2], st[top + 1, 3] = s, mid, ni, grouped << 1
+                top += 2
+            if not overflow:
+                for li in range(n_leaves):
+                    node = &self.data.nodes[lv[li]]
+                    for m in range(node.start, node.start + node.count):
+                        lof[m] = li
+                for li in range(n_groups):
+                    node = &self.data.nodes[gv[li]]
+                    for m in range(node.start, node.start + node.count):
+                        gof[m] = li
+        if overflow:
+            raise RuntimeError("tree deeper than 128 levels: are the particles sorted by Morton key?")
+        self.data.n_nodes = n_nodes
+        self.data.leaves = &lv[0]
+        self.data.n_leaves = n_leaves
         self.data.groups = &gv[0]
-        self.data.n_groups = len(groups)
+        self.data.n_groups = n_groups
         self.data.group_of = &gof[0] if n > 0 else NULL
-        for li in range(self.data.n_groups):
-            node = &self.data.nodes[gv[li]]
-            for m in range(node.start, node.start + node.count):
-                gof[m] = li
         self.refit(x, H)
 
     cpdef refit(self, double[:, ::1] x, double[::1] H):

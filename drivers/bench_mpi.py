@@ -1,0 +1,81 @@
+"""`sph bench --mpi`: the 3D Sedov blast on 1, 2 and 4 MPI ranks (one OpenMP thread each).
+
+Each configuration runs `--repeats` times in its own `mpiexec` (1 rank: the serial driver, no MPI),
+one after another so that the ratios are measured side by side; the table gives medians. Columns:
+time per step, speed-up over one rank, the communication share (time inside MPI calls, waiting
+included, over the wall time, mean over ranks) and the load imbalance (largest over mean of the
+ranks' hydro-loop times, minus 1).
+"""
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+SEDOV = Path(__file__).resolve().parent.parent / "configs" / "sedov_3d.yml"
+BIN = Path(sys.executable).parent
+LOOPS = ("density", "gradient", "force")
+
+
+def run_once(scheme: str, ranks: int, resolution: int, time_end: float, out: Path) -> dict:
+    """One Sedov run; returns its summary (sph run --summary-json)."""
+    summary = out / "summary.json"
+    cmd = [str(BIN / "sph"), "run", str(SEDOV), "--scheme", scheme, "--threads", "1", "--no-progress",
+           "--overwrite", "--output-dir", str(out), "--summary-json", str(summary),
+           "--set", f"InitialConditions:resolution={resolution}", "--set", f"TimeIntegration:time_end={time_end}",
+           "--set", f"Snapshots:time_first={time_end}"]
+    if ranks > 1:
+        cmd = [str(BIN / "mpiexec"), "-n", str(ranks), *cmd]
+    done = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed:\n{done.stderr[-2000:]}")
+    return json.loads(summary.read_text())
+
+
+def shares(summary: dict) -> tuple[float, float]:
+    """(communication share, load imbalance) of an MPI run's summary; (0, 0) for a serial one."""
+    ranks = summary.get("rank_timers")
+    if not ranks:
+        return 0.0, 0.0
+    wall = summary["wall_time"]
+    comm = statistics.mean(r["communication"] / wall for r in ranks)
+    loops = [sum(r[k] for k in LOOPS) for r in ranks]
+    return comm, max(loops) / statistics.mean(loops) - 1.0
+
+
+def mpi_bench_command(args) -> int:
+    schemes = [s for s in args.schemes.split(",") if s]
+    ranks = [int(r) for r in args.ranks.split(",") if r]
+    if any(r > 1 for r in ranks) and not (BIN / "mpiexec").exists():
+        print(f"sph: error: no mpiexec beside {sys.executable}; install the package with the [mpi] extra",
+              file=sys.stderr)
+        return 2
+    lines = ["# sph bench --mpi", "",
+             f"3D Sedov ({SEDOV.name}, resolution {args.mpi_resolution}, individual time-steps) to "
+             f"t = {args.mpi_time_end}, one OpenMP thread per rank, median of {args.repeats} runs.", "",
+             "| scheme | ranks | particles | steps | wall [s] | time/step [ms] | speed-up | communication | imbalance |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    print("\n".join(lines), flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        for scheme in schemes:
+            base = None
+            for k in ranks:
+                runs = [run_once(scheme, k, args.mpi_resolution, args.mpi_time_end, Path(tmp) / f"{scheme}_{k}_{i}")
+                        for i in range(args.repeats)]
+                wall = statistics.median(r["wall_time"] for r in runs)
+                comm = statistics.median(shares(r)[0] for r in runs)
+                imbalance = statistics.median(shares(r)[1] for r in runs)
+                steps = runs[0]["steps"]
+                base = wall if k == 1 else base
+                speedup = f"{base / wall:.2f}x" if base else "-"
+                line = (f"| {scheme} | {k} | {runs[0]['n_particles']} | {steps} | {wall:.2f} | "
+                        f"{1e3 * wall / steps:.1f} | {speedup} | {100 * comm:.0f}% | {100 * imbalance:.0f}% |")
+                lines.append(line)
+                print(line, flush=True)
+    if args.output:
+        Path(args.output).write_text("\n".join(lines) + "\n")
+    return 0
