@@ -141,3 +141,26 @@ def test_bad_ics_reported_once(tmp_path):
     assert done.returncode != 0
     assert done.stderr.count("'m' is NaN") == 1, done.stderr
     assert not (tmp_path / "out" / "sedov_0000.hdf5").exists()
+
+
+def test_ctrl_c_stops_every_rank_cleanly(tmp_path):
+    """SIGINT to mpiexec (Ctrl-C): every rank finishes the same step and the run exits with 130."""
+    import signal
+    import time
+
+    cmd = [str(BIN / "mpiexec"), "-n", "2", str(BIN / "sph"), "run", "configs/sedov_3d.yml", "--no-progress",
+           "--threads", "1", "--output-dir", str(tmp_path), "--set", "InitialConditions:resolution=32",
+           "--set", "TimeIntegration:time_end=1.0"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "OMP_NUM_THREADS": "1"})
+    stats = tmp_path / "statistics.txt"
+    deadline = time.monotonic() + 120
+    def steps_logged():
+        return sum(1 for line in stats.read_text().splitlines() if not line.startswith("#")) if stats.exists() else 0
+
+    while time.monotonic() < deadline and steps_logged() < 3:       # well into the run
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "stopped (SIGINT)" in out
