@@ -117,6 +117,12 @@ class MPIDomain:
     def any(self, flag) -> bool:
         return bool(self.comm.allreduce(bool(flag), op=MPI.LOR))
 
+    def step_summary(self, bin_min, bin_max, updates, stop):
+        rows = self.comm.allgather((bin_min, bin_max, updates, stop))
+        reasons = [r[3] for r in rows if r[3] is not None]
+        return (min(r[0] for r in rows), max(r[1] for r in rows), sum(r[2] for r in rows),
+                reasons[0] if reasons else None)
+
     def _array_reduce(self, arr, op):
         out = np.empty_like(arr)
         self.comm.Allreduce(np.ascontiguousarray(arr), out, op=op)

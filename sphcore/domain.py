@@ -37,6 +37,11 @@ class SerialDomain:
     def any(self, flag) -> bool:
         return bool(flag)
 
+    def step_summary(self, bin_min: int, bin_max: int, updates: int, stop):
+        """Smallest and largest bin, particle-updates and the stop request (a reason or None) of
+        the step over all ranks: every rank stops at the same step."""
+        return bin_min, bin_max, updates, stop
+
     def part(self) -> tuple[int, int]:
         """(this rank, number of ranks): the share of the initial conditions it loads."""
         return 0, 1

@@ -545,19 +545,15 @@ class Simulation:
                 dt, n_upd = self.advance()
                 t_now = tl.time(self.ti_current)
                 bins = self.particles.time_bin
-                bin_min = domain.min(int(bins.min()) if bins.size else 127)
-                bin_max = domain.max(int(bins.max()) if bins.size else 0)
-                n_upd = domain.sum(n_upd)
+                if self._stop is None and self._time_limit_reached():
+                    self._stop = "time limit"
+                bin_min, bin_max, n_upd, self._stop = domain.step_summary(
+                    int(bins.min()) if bins.size else 127, int(bins.max()) if bins.size else 0, n_upd, self._stop)
                 domain.check_ids(self)
                 steps_file.write(self.step, t_now, dt, bin_min, bin_max, n_upd,
                                  1e3 * (wallclock.perf_counter() - t_step))
                 self._outputs(t_now, stats_file)
                 bar.advance(dt, self.step, self.updates * domain.size / max(self.wall_time(), 1e-9))
-                if self._stop is None and self._time_limit_reached():
-                    self._stop = "time limit"
-                if domain.size > 1:       # every rank stops at the same step
-                    reasons = [r for r in domain.comm.allgather(self._stop) if r is not None]
-                    self._stop = reasons[0] if reasons else None
                 if self._stop is not None:
                     if restarts and self.ti_current < MAX_NR_TIMESTEPS:
                         self.write_restart()
