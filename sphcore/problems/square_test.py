@@ -43,6 +43,9 @@ GRID = 256                        # pixels per side of the interpolation grid
 CORNER = 0.05                     # side of each corner zone, just inside the square
 CORNER_THRESHOLD = 2.5            # a corner pixel is "filled" when rho_grid > this
 JUMP = RHO_IN - RHO_OUT           # the density jump that normalises L1_shape
+#: The metrics `sph compare` plots by default (lower is better for both; corner_fill, where higher
+#: is better, is in its tables).
+PRIMARY_METRICS = ("L1_shape", "P_noise_mean")
 
 _THIS = sys.modules[__name__]
 
