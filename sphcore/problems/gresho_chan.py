@@ -13,7 +13,7 @@ r the cylindrical radius from the axis, held by the pressure P(r) with dP/dr = r
     P = P0 + 3 + 4 ln 2                                     (r >= 0.4)
 
 (P0 = 0 as in SWIFT's files). The flow is a steady state: the exact solution at any time is the
-initial one. Equal-mass particles on a lattice (SWIFT uses a glass; see PARAMETERS).
+initial one. Equal-mass particles on a lattice or a glass (SWIFT's choice; see PARAMETERS).
 """
 from __future__ import annotations
 
@@ -30,12 +30,13 @@ DIMENSIONS = (2, 3)
 PARAMETERS = (
     ProblemParameter(
         "resolution", int, {2: 64, 3: 32},
-        "lattice points per side of the unit box: N = n^2 (2D), n^3 (3D cubic) or 2 (n/2)^3 "
+        "points per side of the unit box: N = n^2 (2D), n^3 (3D cubic or glass) or 2 (n/2)^3 "
         "(3D bcc, n even)", minimum=2),
     ProblemParameter(
         "layout", str, {2: "cubic", 3: "bcc"},
-        "particle layout: square lattice in 2D; bcc or cubic lattice in 3D",
-        choices=("bcc", "cubic")),
+        "particle layout: square lattice in 2D; bcc or cubic lattice in 3D; or a relaxed glass "
+        "(SWIFT's set-up)",
+        choices=("bcc", "cubic", "glass")),
     ProblemParameter(
         "P0", float, 0.0, "background pressure added everywhere (SWIFT: 0)", minimum=0.0),
 )
@@ -89,20 +90,20 @@ def velocity(x) -> np.ndarray:
 def generate(dim: int, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) -> InitialConditions:
     """Particles of the Gresho-Chan vortex in ``dim`` = 2 or 3 dimensions (see PARAMETERS).
 
-    Equal masses m = rho V / N on a lattice of the periodic unit box; v from :func:`velocity`;
+    Equal masses m = rho V / N on a lattice or glass of the periodic unit box; v from :func:`velocity`;
     u = P(r)/((gamma-1) rho); initial h = eta (m/rho)^(1/dim); ids 1..N.
     """
     p = resolve_parameters(_THIS, dim, params)
     n, layout = p["resolution"], p["layout"]
-    if dim == 2 and layout != "cubic":
+    if dim == 2 and layout == "bcc":
         raise ProblemParameterError(
-            f"InitialConditions: generator {NAME!r}, key 'layout': {layout!r} exists in 3D only; "
-            f"use 'cubic' in 2D")
+            f"InitialConditions: generator {NAME!r}, key 'layout': 'bcc' exists in 3D only; "
+            f"use 'cubic' or 'glass' in 2D")
     if layout == "bcc" and n % 2:
         raise ProblemParameterError(
             f"InitialConditions: generator {NAME!r}, key 'resolution': a bcc lattice needs an even "
             f"number of points per side, got {n}")
-    x = lattice(layout, (n,) * dim, np.zeros(dim), np.ones(dim))
+    x = lattice(layout, (n,) * dim, np.zeros(dim), np.ones(dim), eta=eta)
     N = len(x)
     m = RHO0 / N
     _, _, r = _cylindrical(x)

@@ -30,12 +30,13 @@ DIMENSIONS = (2, 3)
 PARAMETERS = (
     ProblemParameter(
         "resolution", int, {2: 128, 3: 64},
-        "lattice points per side of the unit box: N = n^2 (2D), n^3 (3D cubic) or 2 (n/2)^3 "
+        "points per side of the unit box: N = n^2 (2D), n^3 (3D cubic or glass) or 2 (n/2)^3 "
         "(3D bcc, n even)", minimum=4),
     ProblemParameter(
         "layout", str, {2: "cubic", 3: "bcc"},
-        "particle layout: square lattice in 2D; bcc or cubic lattice in 3D",
-        choices=("bcc", "cubic")),
+        "particle layout: square lattice in 2D; bcc or cubic lattice in 3D; or a relaxed glass "
+        "(SWIFT offers a 128^2 and a 64^3 glass)",
+        choices=("bcc", "cubic", "glass")),
     ProblemParameter(
         "seed_amplitude", float, 5e-4, "amplitude B of the v_y seed (SWIFT: 5e-4)", minimum=0.0),
 )
@@ -85,21 +86,21 @@ def seed_velocity(x, y, amplitude: float = 5e-4) -> np.ndarray:
 def generate(dim: int, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) -> InitialConditions:
     """Particles of the growth-rate test in ``dim`` dimensions (see PARAMETERS).
 
-    Equal masses m = rho0/N on a lattice of the unit box; u = P0/((gamma-1) rho0); v_x from
+    Equal masses m = rho0/N on a lattice or glass of the unit box; u = P0/((gamma-1) rho0); v_x from
     :func:`shear_velocity`, v_y from :func:`seed_velocity`; initial h = eta (m/rho0)^(1/dim);
     ids 1..N.
     """
     p = resolve_parameters(_THIS, dim, params)
     layout, n_side = p["layout"], p["resolution"]
-    if dim == 2 and layout != "cubic":
+    if dim == 2 and layout == "bcc":
         raise ProblemParameterError(
-            f"InitialConditions: generator 'kelvin_helmholtz', key 'layout': {layout!r} exists in 3D "
-            f"only; use 'cubic' in 2D")
+            "InitialConditions: generator 'kelvin_helmholtz', key 'layout': 'bcc' exists in 3D "
+            "only; use 'cubic' or 'glass' in 2D")
     if layout == "bcc" and n_side % 2:
         raise ProblemParameterError(
             f"InitialConditions: generator 'kelvin_helmholtz', key 'resolution': a bcc lattice needs "
             f"an even number of points per side, got {n_side}")
-    x = lattice(layout, (n_side,) * dim, np.zeros(dim), np.ones(dim))
+    x = lattice(layout, (n_side,) * dim, np.zeros(dim), np.ones(dim), eta=eta)
     n = len(x)
     m = RHO0 / n
     v = np.zeros((n, 3))

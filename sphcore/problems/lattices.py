@@ -11,14 +11,22 @@ returned as float64 arrays of shape (N, 3) with zeros along unused axes, the con
 * "points per side" p (the problem files' resolution): p cells for a cubic lattice, p/2 cells of
   each sub-lattice for a BCC one, so a unit cube holds p^3 or 2 (p/2)^3 points.
 
+* glass (:mod:`.glass`): a relaxed glass of p[k] points along axis k; the spacing (hi - lo)/p
+  must be the same on every axis, and the region is tiled with copies of one glass of g points per
+  side, g the greatest common divisor of the p[k], scaled to a cube of side g times the spacing
+  (SWIFT's tiling of its glass files).
+
 Every point lies inside the region, and a region's lattice tiles periodically: copies of the
-region placed side by side continue the lattice without gaps or doubled points.
+region placed side by side continue the lattice without gaps or doubled points (a glass too: it is
+relaxed in a periodic box).
 """
 from __future__ import annotations
 
 import numpy as np
 
-LAYOUTS = ("cubic", "bcc")
+from . import glass as _glass
+
+LAYOUTS = ("cubic", "bcc", "glass")
 
 
 def _axes(n, lo, hi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -67,11 +75,29 @@ def bcc(n, lo, hi) -> np.ndarray:
     return np.concatenate([cubic(n, lo, hi), corners])
 
 
-def lattice(layout: str, points_per_side, lo, hi) -> np.ndarray:
-    """The ``layout`` ("cubic" or "bcc") lattice with ``points_per_side[k]`` points along axis k.
+def glass_region(points_per_side, lo, hi, *, kernel: str = _glass.DEFAULT_KERNEL,
+                 eta: float = 1.2348) -> np.ndarray:
+    """A glass of ``points_per_side[k]`` points along axis k over [lo, hi): copies of one cached glass
+    (kernel, eta: of its relaxation) scaled to cubic tiles. The spacing (hi - lo)/p must be equal
+    on every axis. Returns (prod(p), 3) positions."""
+    p = np.atleast_1d(np.asarray(points_per_side))
+    _, lo, hi = _axes(p, lo, hi)
+    spacing = (hi - lo) / p
+    if not np.allclose(spacing, spacing[0], rtol=1e-12, atol=0.0):
+        raise ValueError(f"lattice: a glass needs the same spacing along every axis, got "
+                         f"{spacing.tolist()} for {p.tolist()} points over {(hi - lo).tolist()}")
+    n_tile = int(np.gcd.reduce(p))
+    return _glass.tiled(n_tile, n_tile * float(spacing[0]), lo, hi, kernel, eta)
+
+
+def lattice(layout: str, points_per_side, lo, hi, *, eta: float = 1.2348,
+            kernel: str = _glass.DEFAULT_KERNEL) -> np.ndarray:
+    """The ``layout`` ("cubic", "bcc" or "glass") arrangement with ``points_per_side[k]`` points along
+    axis k.
 
     For "bcc" every entry must be even (p/2 cells per sub-lattice). Returns (N, 3) positions with
-    N = prod(p) for cubic and 2 prod(p/2) for BCC.
+    N = prod(p) for cubic and glass and 2 prod(p/2) for BCC. eta, kernel: of the glass's
+    relaxation (see :func:`glass_region`; ignored by the lattices).
     """
     p = np.atleast_1d(np.asarray(points_per_side))
     if not np.issubdtype(p.dtype, np.integer):
@@ -83,4 +109,6 @@ def lattice(layout: str, points_per_side, lo, hi) -> np.ndarray:
             raise ValueError(f"lattice: a BCC lattice needs an even number of points per side, "
                              f"got {p.tolist()}")
         return bcc(p // 2, lo, hi)
+    if layout == "glass":
+        return glass_region(p, lo, hi, kernel=kernel, eta=eta)
     raise ValueError(f"lattice: unknown layout {layout!r}; known layouts: {list(LAYOUTS)}")

@@ -9,7 +9,7 @@ rho = rho0 (1 + v0 t/r)^(dim-1).
 
 The gas found at radius r at time t started at r + v0 t, so only r < 1 - v0 t (0.4 at t = 0.6) is free
 of the box edges, where the periodic flows diverge; every metric uses only that sphere.
-Equal-mass particles on a lattice (SWIFT uses a glass).
+Equal-mass particles on a lattice or a glass (SWIFT's choice).
 """
 from __future__ import annotations
 
@@ -26,12 +26,13 @@ DIMENSIONS = (1, 2, 3)
 PARAMETERS = (
     ProblemParameter(
         "resolution", int, {1: 1001, 2: 128, 3: 64},
-        "lattice points per side of the [0, 2] box: N = n (1D), n^2 (2D), n^3 (3D cubic) or "
+        "points per side of the [0, 2] box: N = n (1D), n^2 (2D), n^3 (3D cubic or glass) or "
         "2 (n/2)^3 (3D bcc, n even)", minimum=2),
     ProblemParameter(
         "layout", str, {1: "cubic", 2: "cubic", 3: "bcc"},
-        "particle layout: bcc or cubic lattice in 3D, cubic (square/uniform) in 1D and 2D",
-        choices=("bcc", "cubic")),
+        "particle layout: bcc (3D only) or cubic (square/uniform) lattice, or a relaxed glass "
+        "(SWIFT's 2D and 3D set-ups)",
+        choices=("bcc", "cubic", "glass")),
 )
 
 RHO0, P0, V0 = 1.0, 1.0e-6, 1.0   # pre-shock density, pressure and infall speed
@@ -95,21 +96,21 @@ def exact_solution(r, t: float, dim: int, gamma: float = 5.0 / 3.0, rho0: float 
 def generate(dim: int, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) -> InitialConditions:
     """Particles of the Noh implosion in ``dim`` dimensions (see PARAMETERS).
 
-    Equal masses m = rho0 2^dim / N on a lattice of the [0, 2]^dim box; u = P0/((gamma-1) rho0);
+    Equal masses m = rho0 2^dim / N on a lattice or glass of the [0, 2]^dim box; u = P0/((gamma-1) rho0);
     v = -v0 (x - c)/|x - c| (0 for a particle exactly at c: the bcc corner sub-lattice and an odd
     1D count have one); initial h = eta (m/rho0)^(1/dim); ids 1..N.
     """
     p = resolve_parameters(_THIS, dim, params)
     layout, n_side = p["layout"], p["resolution"]
-    if dim < 3 and layout != "cubic":
+    if dim < 3 and layout == "bcc":
         raise ProblemParameterError(
-            f"InitialConditions: generator 'noh', key 'layout': {layout!r} exists in 3D only; "
-            f"use 'cubic' in {dim}D")
+            f"InitialConditions: generator 'noh', key 'layout': 'bcc' exists in 3D only; "
+            f"use 'cubic' or 'glass' in {dim}D")
     if layout == "bcc" and n_side % 2:
         raise ProblemParameterError(
             f"InitialConditions: generator 'noh', key 'resolution': a bcc lattice needs an even "
             f"number of points per side, got {n_side}")
-    x = lattice(layout, (n_side,) * dim, np.zeros(dim), np.full(dim, SIDE))
+    x = lattice(layout, (n_side,) * dim, np.zeros(dim), np.full(dim, SIDE), eta=eta)
     n = len(x)
     m = RHO0 * SIDE ** dim / n
     dx = x[:, :dim] - CENTRE

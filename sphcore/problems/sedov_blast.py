@@ -20,12 +20,13 @@ DIMENSIONS = (1, 2, 3)
 PARAMETERS = (
     ProblemParameter(
         "resolution", int, {1: 1001, 2: 128, 3: 32},
-        "lattice points per side of the unit box: N = n (1D), n^2 (2D), n^3 (3D cubic) or "
+        "points per side of the unit box: N = n (1D), n^2 (2D), n^3 (3D cubic or glass) or "
         "2 (n/2)^3 (3D bcc, n even)", minimum=2),
     ProblemParameter(
         "layout", str, {1: "cubic", 2: "cubic", 3: "bcc"},
-        "particle layout: bcc or cubic (square in 2D, uniform in 1D) lattice",
-        choices=("bcc", "cubic")),
+        "particle layout: bcc or cubic (square in 2D, uniform in 1D) lattice, or a relaxed glass "
+        "(SWIFT's 2D and 3D set-ups)",
+        choices=("bcc", "cubic", "glass")),
     ProblemParameter(
         "n_inject", int, {1: 3, 2: 21, 3: 15},
         "number of particles closest to the centre sharing E0 (3D bcc: 15 = 1 + 8 + 6, the centre "
@@ -46,7 +47,7 @@ _SURFACE = {1: 2.0, 2: 2.0 * np.pi, 3: 4.0 * np.pi}   # "area" of the unit spher
 def generate(dim: int, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) -> InitialConditions:
     """Particles of the Sedov blast in ``dim`` dimensions (see PARAMETERS).
 
-    Equal masses m = rho0/N on a lattice of the unit box; u = P0/((gamma-1) rho0), except
+    Equal masses m = rho0/N on a lattice or glass of the unit box; u = P0/((gamma-1) rho0), except
     u = E0/(n_inject m) on the n_inject particles nearest the centre (ties broken by index);
     initial h = eta (m/rho0)^(1/dim); ids 1..N.
     """
@@ -55,7 +56,7 @@ def generate(dim: int, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) 
         raise ProblemParameterError(
             f"InitialConditions: generator 'sedov_blast', key 'resolution': a bcc lattice needs an "
             f"even number of points per side, got {p['resolution']}")
-    x = lattice(p["layout"], (p["resolution"],) * dim, np.zeros(dim), np.ones(dim))
+    x = lattice(p["layout"], (p["resolution"],) * dim, np.zeros(dim), np.ones(dim), eta=eta)
     n = len(x)
     if p["n_inject"] > n:
         raise ProblemParameterError(

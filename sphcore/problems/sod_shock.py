@@ -2,7 +2,7 @@
 
 Dimensionless units. Box [0, 2] along x (2 x 0.5 in 2D, 2 x 0.5 x 0.5 in 3D), periodic on every used
 axis. Left state (x < 1) rho = 1, P = 1; right state rho = 1/8 (9/64 in 2D, as SWIFT), P = 0.1; gas at
-rest. Equal-mass particles: the density contrast comes from two lattices of different spacing.
+rest. Equal-mass particles: the density contrast comes from two lattices (or glasses) of different spacing.
 Because of periodicity a mirrored Riemann problem starts at x = 0 = 2; the metrics use only
 0.3 < x < 1.6, which it does not reach by t = 0.2.
 """
@@ -26,8 +26,9 @@ PARAMETERS = (
         "0.5-side tile (right half of it; multiple of 4 for bcc, 2 for cubic)", minimum=2),
     ProblemParameter(
         "layout", str, {1: "cubic", 2: "cubic", 3: "bcc"},
-        "particle layout: bcc or cubic lattice in 3D, cubic (square/uniform) in 1D and 2D",
-        choices=("bcc", "cubic")),
+        "particle layout: bcc (3D only) or cubic (square/uniform) lattices, or glass (SWIFT's: "
+        "a relaxed glass per density, scaled to tiles of side 0.5 and repeated along x)",
+        choices=("bcc", "cubic", "glass")),
 )
 
 RHO_L, P_L, P_R = 1.0, 1.0, 0.1   # left density and pressure, right pressure
@@ -68,14 +69,14 @@ def generate(dim: int, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) 
     """
     p = resolve_parameters(_THIS, dim, params)
     layout = p["layout"]
-    if dim < 3 and layout != "cubic":
+    if dim < 3 and layout == "bcc":
         raise ProblemParameterError(
-            f"InitialConditions: generator 'sod_shock', key 'layout': {layout!r} exists in 3D only; "
-            f"use 'cubic' in {dim}D")
+            f"InitialConditions: generator 'sod_shock', key 'layout': 'bcc' exists in 3D only; "
+            f"use 'cubic' or 'glass' in {dim}D")
     side = np.array([2.0, 0.5, 0.5])[:dim]
     pts_L, pts_R = _points_per_side(dim, p["resolution"], layout)
-    x_L = lattice(layout, pts_L, np.zeros(dim), np.r_[X0, side[1:]])
-    x_R = lattice(layout, pts_R, np.r_[X0, np.zeros(dim - 1)], side)
+    x_L = lattice(layout, pts_L, np.zeros(dim), np.r_[X0, side[1:]], eta=eta)
+    x_R = lattice(layout, pts_R, np.r_[X0, np.zeros(dim - 1)], side, eta=eta)
     m = RHO_L * np.prod(side) / 2.0 / len(x_L)
     rho = np.r_[np.full(len(x_L), RHO_L), np.full(len(x_R), right_density(dim))]
     P = np.r_[np.full(len(x_L), P_L), np.full(len(x_R), P_R)]

@@ -18,7 +18,7 @@ import sys
 import numpy as np
 
 from . import ProblemParameter, ProblemParameterError, resolve_parameters
-from .lattices import cubic
+from .lattices import lattice
 from ..initial_conditions import InitialConditions
 
 NAME = "square_test"
@@ -34,6 +34,11 @@ PARAMETERS = (
         "equal: two lattices of equal-mass particles (SWIFT makeIC.py); unequal: one lattice, "
         "4x heavier particles inside the square (makeICDifferentMasses.py)",
         choices=("equal", "unequal")),
+    ProblemParameter(
+        "layout", str, "cubic",
+        "cubic: square lattices (SWIFT makeIC.py); glass: relaxed glasses with the same number "
+        "densities, the outer one cut to the outside of the square, the inner one scaled into it",
+        choices=("cubic", "glass")),
 )
 
 RHO_IN, RHO_OUT, PRESSURE = 4.0, 1.0, 2.5
@@ -67,22 +72,24 @@ def generate(dim: int = 2, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **para
 
     equal: outer points ((i + 1/2)/L, (j + 1/2)/L) outside the square and inner points
     (0.25 + (i + 1/2)/(2L), 0.25 + (j + 1/2)/(2L)), i, j = 0..L-1, all of mass 1/L^2;
-    unequal: a 2L x 2L lattice, mass 1/(4 L^2) outside and 1/L^2 inside.
+    unequal: a 2L x 2L lattice, mass 1/(4 L^2) outside and 1/L^2 inside. With layout glass the
+    lattices are replaced by glasses of the same number of points per side (the outer one cut,
+    so the outer count is only close to 3 L^2/4).
     u = 2.5/((gamma-1) rho) (3.75 and 0.9375 for gamma = 5/3); h_0 = eta/L for every particle
     (SWIFT's choice: the outer spacing); ids 1..N, outer particles first.
     """
     p = resolve_parameters(_THIS, dim, params)
-    L = p["resolution"]
+    L, layout = p["resolution"], p["layout"]
     _check_resolution(L)
     lo, hi = SQUARE
     if p["masses"] == "equal":
-        outer = cubic([L, L], [0.0, 0.0], [1.0, 1.0])
+        outer = lattice(layout, [L, L], [0.0, 0.0], [1.0, 1.0], eta=eta)
         outer = outer[~_inside(outer)]
-        inner = cubic([L, L], [lo, lo], [hi, hi])
+        inner = lattice(layout, [L, L], [lo, lo], [hi, hi], eta=eta)
         x = np.concatenate([outer, inner])
         m = np.full(len(x), 1.0 / L ** 2)
     else:
-        x = cubic([2 * L, 2 * L], [0.0, 0.0], [1.0, 1.0])
+        x = lattice(layout, [2 * L, 2 * L], [0.0, 0.0], [1.0, 1.0], eta=eta)
         order = np.argsort(_inside(x), kind="stable")       # outer particles first
         x = x[order]
         m = np.where(_inside(x), 1.0 / L ** 2, 0.25 / L ** 2)
@@ -92,7 +99,7 @@ def generate(dim: int = 2, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **para
         x=x, v=np.zeros((n, 3)), m=m, u=PRESSURE / ((gamma - 1.0) * rho), h=np.full(n, eta / L),
         ids=np.arange(1, n + 1, dtype=np.int64), box_size=np.ones(3),
         periodic=np.array([True, True, False]), dim=2,
-        source=f"square_test generator (L = {L}, {p['masses']} masses)")
+        source=f"square_test generator (L = {L}, {p['masses']} masses, {layout})")
     ic.validate()
     return ic
 

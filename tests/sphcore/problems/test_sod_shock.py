@@ -112,7 +112,7 @@ def test_1d_generator_reproduces_swift_positions_and_h():
     (3, {"resolution": 30}),           # BCC needs a multiple of 4
     (1, {"layout": "bcc"}),            # BCC is 3D only here
     (1, {"resoltion": 800}),           # typo
-    (1, {"layout": "glass"}),          # not offered (no glass generator yet)
+    (2, {"layout": "hcp"}),            # no such layout
     (4, {}),                           # no such dimension
 ])
 def test_generator_rejects_bad_parameters(dim, params):
