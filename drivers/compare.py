@@ -323,7 +323,7 @@ def _scalar(value):
     return np.ravel(value)[0] if isinstance(value, np.ndarray) else value
 
 
-def _problem_params(module, parameters: dict) -> dict:
+def problem_params(module, parameters: dict) -> dict:
     """The generator options recorded in a snapshot's Parameters, typed."""
     out = {}
     for p in module.PARAMETERS:
@@ -361,15 +361,24 @@ def evaluate_snapshot(path: Path, first: Path | None = None) -> dict:
             "timesteps_file": params.get("Statistics:timestep_file_name", "timesteps") + ".txt"}
 
 
+def run_options(function, hydro: dict) -> dict:
+    """The run's kernel and eta (from a snapshot's HydroScheme attributes) for a problem function
+    whose signature takes them (the square test's interpolation), else nothing."""
+    accepted = inspect.signature(function).parameters
+    options = {}
+    if "kernel" in accepted:
+        options["kernel"] = str(hydro.get("Kernel function", "quartic_spline"))
+    if "eta" in accepted and "Kernel eta" in hydro:
+        options["eta"] = float(_scalar(hydro["Kernel eta"]))
+    return options
+
+
 def _metrics(problem, fields, t, gamma, dim, params, hydro, first, path) -> dict:
     """The problem's error_metrics, given the generator options and, where its signature takes
     them, the run's kernel, eta and initial (first-snapshot) fields."""
-    kwargs = _problem_params(problem, params)
+    kwargs = problem_params(problem, params)
+    kwargs.update(run_options(problem.error_metrics, hydro))
     accepted = inspect.signature(problem.error_metrics).parameters
-    if "kernel" in accepted:
-        kwargs["kernel"] = str(hydro.get("Kernel function", "quartic_spline"))
-    if "eta" in accepted and "Kernel eta" in hydro:
-        kwargs["eta"] = float(_scalar(hydro["Kernel eta"]))
     if "initial" in accepted and first is not None and first != path:
         kwargs["initial"] = snapshot_fields(read_snapshot(first))
     return problem.error_metrics(fields, t, gamma, dim=dim, **kwargs)
@@ -1032,7 +1041,7 @@ def plot_profiles(path: Path, records: list, resolution: int, title: str) -> boo
         t = float(_scalar(snap["header"]["Time"]))
         dim = int(_scalar(snap["hydro_scheme"]["Dimension"]))
         gamma = float(_scalar(snap["hydro_scheme"]["Adiabatic index"]))
-        prof = profile_data(problem, fields, t, gamma, dim, _problem_params(problem, snap["parameters"]))
+        prof = profile_data(problem, fields, t, gamma, dim, problem_params(problem, snap["parameters"]))
         if prof is None:
             return False
         if panels is None:

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
+from drivers.compare import problem_params, run_options, snapshot_fields
 from sphcore.problems import get_problem
 from sphcore.snapshot import read_snapshot
 
@@ -15,25 +16,29 @@ def _scalar(value):
 
 def plot_command(args) -> int:
     snap = read_snapshot(args.snapshot)
-    params = snap["parameters"]
-    name = args.problem or params.get("InitialConditions:generator")
+    parameters = snap["parameters"]
+    name = args.problem or parameters.get("InitialConditions:generator")
     if isinstance(name, bytes):
         name = name.decode()
     if not name or name == "None":
         raise FileNotFoundError(f"{args.snapshot}: the snapshot does not record a problem generator "
                                 f"(it was run from an IC file); pass --problem NAME (e.g. sod_shock)")
     problem = get_problem(name)
-    f, hydro = snap["fields"], snap["hydro_scheme"]
-    fields = {"x": f["Coordinates"], "v": f["Velocities"], "rho": f["Densities"], "P": f["Pressures"],
-              "u": f["InternalEnergies"], "h": f["SmoothingLengths"]}
+    hydro = snap["hydro_scheme"]
+    fields = snapshot_fields(snap)
+    # the generator options the run used (layout, n_inject, ...), unless --problem names another one
+    params = problem_params(problem, parameters) \
+        if parameters.get("InitialConditions:generator") == name else {}
     time = float(_scalar(snap["header"]["Time"]))
     dim = int(_scalar(hydro["Dimension"]))
     gamma = float(_scalar(hydro["Adiabatic index"]))
     scheme = hydro.get("Scheme", b"")
     scheme = scheme.decode() if isinstance(scheme, bytes) else str(scheme)
     out = Path(args.output) if args.output else Path(args.snapshot).with_suffix(".png")
-    problem.plot(fields, time, out, gamma, dim=dim, title=scheme)
-    metrics = problem.error_metrics(fields, time, gamma, dim=dim)
+    problem.plot(fields, time, out, gamma, dim=dim, title=scheme, **params,
+                 **run_options(problem.plot, hydro))
+    metrics = problem.error_metrics(fields, time, gamma, dim=dim, **params,
+                                    **run_options(problem.error_metrics, hydro))
     shown = ", ".join(f"{k} {v:.4g}" for k, v in metrics.items() if k.count("_") <= 1)
     print(f"sph: wrote {out} ({shown})")
     return 0
