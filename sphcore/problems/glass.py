@@ -3,10 +3,9 @@
 SWIFT's test problems start from glass files that this package cannot download, so it relaxes its
 own (spec/problems/README.md, layout conventions): ``n^dim`` particles at random positions in the
 periodic unit box [0, 1)^dim (in 1D: one at a random place in each of n equal cells) are evolved
-with this code's own SPH (the traditional scheme, global
-time-steps) at uniform internal energy, with strong velocity damping after every step, until the
-density noise std(rho)/mean(rho) of the code's own density loop is below ``tolerance`` (1 per cent
-by default). After each step the velocities are multiplied by ``DAMPING`` and the internal energy is
+with this code's own SPH (the traditional scheme, global time-steps) at uniform internal energy,
+with strong velocity damping after every step, until the density noise std(rho)/mean(rho) of the
+code's own density loop is below ``tolerance`` (:data:`TARGET_NOISE`, half the spec's 1 per cent). After each step the velocities are multiplied by ``DAMPING`` and the internal energy is
 reset to its uniform start value, so the pressure forces (P = (gamma-1) rho u) push the particles
 towards uniform density and the viscous heating never builds pressure differences that would hold
 density differences in equilibrium.
@@ -52,8 +51,8 @@ DEFAULT_KERNEL = "quartic_spline"
 #: Scheme that relaxes the glass (the cheapest: density and force loops only).
 RELAXATION_SCHEME = "traditional"
 #: Velocities are multiplied by this after every step (strong damping: an e-folding every ~10 steps,
-#: about one sound crossing of a particle spacing; 0.8 and 0.5 took 2-6 times more steps to the same
-#: noise in 2D, 0.9 the fewest of the three).
+#: about two sound crossings of a particle spacing). Relaxing 2D 16^2 to 0.2 per cent took 213 steps
+#: with 0.9, 416 with 0.8 and 1232 with 0.5.
 DAMPING = 0.9
 #: Courant factor of the relaxation (larger than a production run's: accuracy of the path to the
 #: glass does not matter, only where it ends).
@@ -62,7 +61,9 @@ CFL = 0.2
 GAMMA = 5.0 / 3.0
 U_RELAX = 1.0 / (GAMMA * (GAMMA - 1.0))
 #: Density noise a new glass is relaxed to: half the spec's 1 per cent acceptance, so that every
-#: glass in use meets it with room to spare (2D 64^2: 407 steps, 3D 32^3: 107 steps).
+#: glass in use meets it with room to spare. Measured on one core of the shared 2-core machine:
+#: 2D 64^2 407 steps (9 s), 2D 128^2 906 steps (95 s), 3D 16^3 63 steps (7 s), 3D 32^3 107 steps
+#: (89-119 s, under load); once, then cached.
 TARGET_NOISE = 0.005
 #: Steps allowed before the relaxation gives up (GlassError).
 MAX_STEPS = 4000
