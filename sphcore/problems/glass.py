@@ -5,13 +5,14 @@ own (spec/problems/README.md, layout conventions): ``n^dim`` particles at random
 periodic unit box [0, 1)^dim (in 1D: one at a random place in each of n equal cells) are evolved
 with this code's own SPH (the traditional scheme, global time-steps) at uniform internal energy,
 with strong velocity damping after every step, until the density noise std(rho)/mean(rho) of the
-code's own density loop is below ``tolerance`` (:data:`TARGET_NOISE`, half the spec's 1 per cent). After each step the velocities are multiplied by ``DAMPING`` and the internal energy is
+code's own density loop is below ``tolerance`` (:data:`TARGET_NOISE`, half the spec's 1 per
+cent). After each step the velocities are multiplied by ``DAMPING`` and the internal energy is
 reset to its uniform start value, so the pressure forces (P = (gamma-1) rho u) push the particles
 towards uniform density and the viscous heating never builds pressure differences that would hold
 density differences in equilibrium.
 
 Why a random start in 2D and 3D: a start with one particle anywhere in each lattice cell relaxes
-5-10 times faster (2D 64^2: 77 steps instead of 407), but the lattice grows back: the structure
+faster (2D 64^2: 77 steps instead of 407; 3D 16^3: 46 instead of 63), but the lattice grows back: the structure
 factor S(G) = |sum_j exp(i G.x_j)|^2 / N at the first reciprocal-lattice vector G = 2 pi n e_x
 reached 540 (of N = 4096, a perfect lattice's value) in 2D and 160 (of 4096) in 3D 16^3, while the
 glass relaxed from random positions has S(G) ~ 1 there (0.4-2.7 measured), as an orderless

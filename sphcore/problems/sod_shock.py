@@ -23,7 +23,7 @@ PARAMETERS = (
         "resolution", int, {1: 800, 2: 64, 3: 32},
         "1D: particles in the left half (N_R = N_L/8, multiple of 8); 2D: left lattice points per "
         "unit length (right 3/8 of it, multiple of 16); 3D: left lattice points per side of a "
-        "0.5-side tile (right half of it; multiple of 4 for bcc, 2 for cubic)", minimum=2),
+        "0.5-side tile (right half of it; multiple of 4 for bcc, 2 for cubic and glass)", minimum=2),
     ProblemParameter(
         "layout", str, {1: "cubic", 2: "cubic", 3: "bcc"},
         "particle layout: bcc (3D only) or cubic (square/uniform) lattices, or glass (SWIFT's: "
