@@ -43,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from . import ProblemParameterError
+from ..run_errors import RunError
 
 #: Version of the cache files' contents and of the relaxation recipe; part of every file name, so
 #: that a change of either never reuses an old glass.
@@ -100,8 +101,9 @@ InitialConditions:
 """
 
 
-class GlassError(RuntimeError):
-    """A glass that could not be relaxed to the requested density noise."""
+class GlassError(RunError):
+    """A glass that could not be relaxed to the requested density noise (a RunError, so that `sph`
+    reports it in one line)."""
 
 
 class GlassCacheWarning(UserWarning):

@@ -142,6 +142,14 @@ def test_too_few_particles_per_side_is_a_parameter_error():
         glass.glass(3, 4)
 
 
+def test_relaxation_that_does_not_converge_is_a_run_error():
+    """Out of steps: a GlassError (a RunError: `sph` prints it in one line) naming the noise."""
+    from sphcore.run_errors import RunError
+
+    with pytest.raises(RunError, match="density noise .* after 2 steps"):
+        glass.relax(2, 16, max_steps=2)
+
+
 def test_tiles_repeat_one_glass_without_seams():
     """Sod 2D-style tiling: two copies of the 16^2 glass scaled to 0.5-side tiles fill [0, 1) x
     [0, 0.5); both halves are the scaled glass; across the tile boundary (x = 0.5) and the periodic
