@@ -175,7 +175,8 @@ def error_metrics(fields: dict, time: float, gamma: float = 5.0 / 3.0, *, dim: i
       L1_q            per-particle mean |q - q_exact| pooled over the four windows |x - x_w| < 0.05
                       around the rarefaction head, tail, contact and shock (absolute units of q);
       L1_q_<wave>     the same in one window (wave = head, tail, contact, shock);
-      L1_global_q     per-particle mean over 0.6 < x < 1.5; L1rel_global_q = sum|err| / sum|q_exact|;
+      L1_global_q     per-particle mean over 0.6 < x < 1.5; L1rel_global_q = sum|err| / sum|q_exact|
+                      (NaN where sum|q_exact| = 0: v at times too early for the fan to reach a particle);
     and contact_blip = max |P - p*|/p* over |x - x_contact| < 3h. NaN where a region is empty.
     """
     resolve_parameters(_THIS, dim, params)
@@ -198,8 +199,8 @@ def error_metrics(fields: dict, time: float, gamma: float = 5.0 / 3.0, *, dim: i
     glob = valid & (x > GLOBAL_RANGE[0]) & (x < GLOBAL_RANGE[1])
     for q in QUANTITIES:
         out[f"L1_global_{q}"] = _mean(err[q][glob])
-        out[f"L1rel_global_{q}"] = (float(err[q][glob].sum() / np.abs(exact[q][glob]).sum())
-                                    if glob.any() else float("nan"))
+        scale = np.abs(exact[q][glob]).sum()     # 0 for v before the fan reaches a particle
+        out[f"L1rel_global_{q}"] = float(err[q][glob].sum() / scale) if scale > 0 else float("nan")
     near_contact = valid & (np.abs(x - star["x_contact"]) < 3.0 * fields["h"])
     blip = np.abs(P[near_contact] - star["p_star"]) / star["p_star"]
     out["contact_blip"] = float(blip.max()) if blip.size else float("nan")
