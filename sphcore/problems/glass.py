@@ -292,6 +292,7 @@ def _save(path: Path, g: Glass) -> None:
                      steps=g.steps, format=FORMAT_VERSION, sha256=_digest(g.x))
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)        # mkstemp's 0600 would hide a shared cache from other users
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):

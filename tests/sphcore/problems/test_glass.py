@@ -78,6 +78,7 @@ def test_second_call_loads_the_cache_without_relaxing(monkeypatch, glass_cache):
     np.testing.assert_array_equal(second.x, first.x)
     assert second.noise == first.noise and second.steps == first.steps
     assert [p.name for p in glass_cache.iterdir()] == [first.path.name]
+    assert first.path.stat().st_mode & 0o777 == 0o644
 
 
 def test_cache_file_name_holds_every_setting():
