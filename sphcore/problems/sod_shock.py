@@ -2,7 +2,7 @@
 
 Dimensionless units. Box [0, 2] along x (2 x 0.5 in 2D, 2 x 0.5 x 0.5 in 3D), periodic on every used
 axis. Left state (x < 1) rho = 1, P = 1; right state rho = 1/8 (9/64 in 2D, as SWIFT), P = 0.1; gas at
-rest. Equal-mass particles: the density contrast comes from two lattices of different spacing.
+rest. Equal-mass particles: the density contrast comes from two lattices (or glasses) of different spacing.
 Because of periodicity a mirrored Riemann problem starts at x = 0 = 2; the metrics use only
 0.3 < x < 1.6, which it does not reach by t = 0.2.
 """
@@ -23,11 +23,12 @@ PARAMETERS = (
         "resolution", int, {1: 800, 2: 64, 3: 32},
         "1D: particles in the left half (N_R = N_L/8, multiple of 8); 2D: left lattice points per "
         "unit length (right 3/8 of it, multiple of 16); 3D: left lattice points per side of a "
-        "0.5-side tile (right half of it; multiple of 4 for bcc, 2 for cubic)", minimum=2),
+        "0.5-side tile (right half of it; multiple of 4 for bcc, 2 for cubic and glass)", minimum=2),
     ProblemParameter(
         "layout", str, {1: "cubic", 2: "cubic", 3: "bcc"},
-        "particle layout: bcc or cubic lattice in 3D, cubic (square/uniform) in 1D and 2D",
-        choices=("bcc", "cubic")),
+        "particle layout: bcc (3D only) or cubic (square/uniform) lattices, or glass (SWIFT's: "
+        "a relaxed glass per density, scaled to tiles of side 0.5 and repeated along x)",
+        choices=("bcc", "cubic", "glass")),
 )
 
 RHO_L, P_L, P_R = 1.0, 1.0, 0.1   # left density and pressure, right pressure
@@ -68,14 +69,14 @@ def generate(dim: int, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) 
     """
     p = resolve_parameters(_THIS, dim, params)
     layout = p["layout"]
-    if dim < 3 and layout != "cubic":
+    if dim < 3 and layout == "bcc":
         raise ProblemParameterError(
-            f"InitialConditions: generator 'sod_shock', key 'layout': {layout!r} exists in 3D only; "
-            f"use 'cubic' in {dim}D")
+            f"InitialConditions: generator 'sod_shock', key 'layout': 'bcc' exists in 3D only; "
+            f"use 'cubic' or 'glass' in {dim}D")
     side = np.array([2.0, 0.5, 0.5])[:dim]
     pts_L, pts_R = _points_per_side(dim, p["resolution"], layout)
-    x_L = lattice(layout, pts_L, np.zeros(dim), np.r_[X0, side[1:]])
-    x_R = lattice(layout, pts_R, np.r_[X0, np.zeros(dim - 1)], side)
+    x_L = lattice(layout, pts_L, np.zeros(dim), np.r_[X0, side[1:]], eta=eta)
+    x_R = lattice(layout, pts_R, np.r_[X0, np.zeros(dim - 1)], side, eta=eta)
     m = RHO_L * np.prod(side) / 2.0 / len(x_L)
     rho = np.r_[np.full(len(x_L), RHO_L), np.full(len(x_R), right_density(dim))]
     P = np.r_[np.full(len(x_L), P_L), np.full(len(x_R), P_R)]
@@ -174,7 +175,8 @@ def error_metrics(fields: dict, time: float, gamma: float = 5.0 / 3.0, *, dim: i
       L1_q            per-particle mean |q - q_exact| pooled over the four windows |x - x_w| < 0.05
                       around the rarefaction head, tail, contact and shock (absolute units of q);
       L1_q_<wave>     the same in one window (wave = head, tail, contact, shock);
-      L1_global_q     per-particle mean over 0.6 < x < 1.5; L1rel_global_q = sum|err| / sum|q_exact|;
+      L1_global_q     per-particle mean over 0.6 < x < 1.5; L1rel_global_q = sum|err| / sum|q_exact|
+                      (NaN where sum|q_exact| = 0: v at times too early for the fan to reach a particle);
     and contact_blip = max |P - p*|/p* over |x - x_contact| < 3h. NaN where a region is empty.
     """
     resolve_parameters(_THIS, dim, params)
@@ -197,8 +199,8 @@ def error_metrics(fields: dict, time: float, gamma: float = 5.0 / 3.0, *, dim: i
     glob = valid & (x > GLOBAL_RANGE[0]) & (x < GLOBAL_RANGE[1])
     for q in QUANTITIES:
         out[f"L1_global_{q}"] = _mean(err[q][glob])
-        out[f"L1rel_global_{q}"] = (float(err[q][glob].sum() / np.abs(exact[q][glob]).sum())
-                                    if glob.any() else float("nan"))
+        scale = np.abs(exact[q][glob]).sum()     # 0 for v before the fan reaches a particle
+        out[f"L1rel_global_{q}"] = float(err[q][glob].sum() / scale) if scale > 0 else float("nan")
     near_contact = valid & (np.abs(x - star["x_contact"]) < 3.0 * fields["h"])
     blip = np.abs(P[near_contact] - star["p_star"]) / star["p_star"]
     out["contact_blip"] = float(blip.max()) if blip.size else float("nan")
