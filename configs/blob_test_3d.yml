@@ -1,7 +1,7 @@
 # 3D blob (cloud-crushing) test (spec/problems/blob_test.md; SWIFT's BlobTest_3D lattices): a cloud of
 # radius 0.1, 9.6 times denser than the wind, at rest in pressure equilibrium in a v_x = 1, Mach 2.7
-# wind; periodic 4 x 1 x 1 box. Smoke size by default (num_on_side 32: ~33k particles, only ~330 in
-# the cloud); num_on_side 64 (~264k) is the meaningful run, tens of minutes. Runs to 8 cloud-crushing
+# wind; periodic 4 x 1 x 1 box. Smoke size by default (resolution 32: ~33k particles, only ~330 in
+# the cloud); resolution 64 (~264k) is the meaningful run, tens of minutes. Runs to 8 cloud-crushing
 # times (t_cc = 0.31); SWIFT's blob.yml runs to t = 10. sph plot SNAPSHOT gives the surviving fraction.
 Scheme:
   name: sphenix
@@ -35,7 +35,7 @@ SPH:
 InitialConditions:
   generator:        blob_test
   dimension:        3
-  num_on_side:      32
+  resolution:       32
   density_contrast: 10.0
   mach:             2.7
   pressure:         equilibrium

@@ -33,8 +33,8 @@ NAME = "blob_test"
 DIMENSIONS = (3,)
 PARAMETERS = (
     ProblemParameter(
-        "num_on_side", int, 32,
-        "wind BCC points per unit length, even (SWIFT default 64; 32 is the under-a-minute smoke "
+        "resolution", int, 32,
+        "wind BCC points per unit length, even (SWIFT's num_on_side: default 64; 32 is the under-a-minute smoke "
         "size, 128 approximates Agertz et al.'s 10M run)", minimum=4),
     ProblemParameter(
         "density_contrast", float, 10.0,
@@ -80,14 +80,14 @@ def _positions(num_on_side: int, density_contrast: float):
     return wind, cloud
 
 
-def state(num_on_side: int = 32, density_contrast: float = 10.0, mach: float = 2.7,
+def state(resolution: int = 32, density_contrast: float = 10.0, mach: float = 2.7,
           pressure: str = "equilibrium", mach_definition: str = "adiabatic",
           gamma: float = 5.0 / 3.0) -> dict:
     """The set-up's scalars: m, k, k_c, rho_wind = 2 k^3 m, rho_cloud = 2 k_c^3 m, chi (actual
     ratio), u_wind, u_cloud, P_wind, P_cloud, c_wind (adiabatic sound speed), t_cc =
     sqrt(chi) R / v."""
-    k, k_c = lattice_sizes(num_on_side, density_contrast)
-    m = 1.0 / num_on_side
+    k, k_c = lattice_sizes(resolution, density_contrast)
+    m = 1.0 / resolution
     rho_w, rho_c = 2.0 * k ** 3 * m, 2.0 * k_c ** 3 * m
     chi = rho_c / rho_w
     c_iso = V_WIND / mach
@@ -105,12 +105,12 @@ def generate(dim: int = 3, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **para
     writes them), then the wind. Equal masses m = 1/num_on_side; u from :func:`state`; initial
     h = eta (m/rho)^(1/3) with each region's lattice density (SWIFT: 1/num_on_side everywhere)."""
     p = resolve_parameters(_THIS, dim, params)
-    if p["num_on_side"] % 2:
+    if p["resolution"] % 2:
         raise ProblemParameterError(
-            f"InitialConditions: generator 'blob_test', key 'num_on_side': a BCC lattice needs an "
-            f"even number of points per side, got {p['num_on_side']}")
+            f"InitialConditions: generator 'blob_test', key 'resolution': a BCC lattice needs an "
+            f"even number of points per side, got {p['resolution']}")
     s = state(gamma=gamma, **p)
-    wind, cloud = _positions(p["num_on_side"], p["density_contrast"])
+    wind, cloud = _positions(p["resolution"], p["density_contrast"])
     n_c, n = len(cloud), len(cloud) + len(wind)
     v = np.zeros((n, 3))
     v[n_c:, 0] = V_WIND
@@ -120,7 +120,7 @@ def generate(dim: int = 3, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **para
         x=np.concatenate([cloud, wind]), v=v, m=np.full(n, s["m"]), u=u,
         h=eta * (s["m"] / rho) ** (1.0 / 3.0), ids=np.arange(1, n + 1, dtype=np.int64),
         box_size=np.array(BOX), periodic=np.ones(3, dtype=bool), dim=3,
-        source=f"blob_test generator (num_on_side {p['num_on_side']}, {n_c} cloud particles)")
+        source=f"blob_test generator (resolution {p['resolution']}, {n_c} cloud particles)")
     ic.validate()
     return ic
 
@@ -132,17 +132,17 @@ def particle_counts(num_on_side: int, density_contrast: float = 10.0) -> tuple[i
 
 
 def _setup_for(n_total: int, p: dict) -> dict:
-    """The generator options that produced ``n_total`` particles: ``p`` if its num_on_side does,
-    else the even num_on_side nearest (n_total/8)^(1/3) * 2 that does (``sph plot`` passes no
+    """The generator options that produced ``n_total`` particles: ``p`` if its resolution does,
+    else the even resolution nearest (n_total/8)^(1/3) * 2 that does (``sph plot`` passes no
     options). ProblemParameterError if none does."""
-    if sum(particle_counts(p["num_on_side"], p["density_contrast"])) == n_total:
+    if sum(particle_counts(p["resolution"], p["density_contrast"])) == n_total:
         return p
     guess = 2 * round((n_total / 8.0) ** (1.0 / 3.0))
     for n in sorted({max(4, guess + d) for d in (0, -2, 2, -4, 4)}):
         if sum(particle_counts(n, p["density_contrast"])) == n_total:
-            return dict(p, num_on_side=n)
+            return dict(p, resolution=n)
     raise ProblemParameterError(
-        f"blob_test: {n_total} particles match no num_on_side for density_contrast "
+        f"blob_test: {n_total} particles match no resolution for density_contrast "
         f"{p['density_contrast']}; pass the generator options")
 
 
@@ -160,7 +160,7 @@ def error_metrics(fields: dict, time: float, gamma: float = 5.0 / 3.0, *, dim: i
     """
     p = _setup_for(len(fields["rho"]), resolve_parameters(_THIS, dim, params))
     s = state(gamma=gamma, **p)
-    n_cloud, _ = particle_counts(p["num_on_side"], p["density_contrast"])
+    n_cloud, _ = particle_counts(p["resolution"], p["density_contrast"])
     rho, u = np.asarray(fields["rho"]), np.asarray(fields["u"])
     cloud = (rho > RHO_CUT * s["rho_cloud"]) & (u < T_CUT * s["u_wind"])
     x, v = np.asarray(fields["x"]), np.asarray(fields["v"])

@@ -37,7 +37,7 @@ TINY = {
     ("gresho_chan", 2): ("resolution", 24, 0.01), ("gresho_chan", 3): ("resolution", 10, 0.02),
     ("kelvin_helmholtz", 2): ("resolution", 24, 0.01), ("kelvin_helmholtz", 3): ("resolution", 10, 0.03),
     ("square_test", 2): ("resolution", 16, 0.01),
-    ("blob_test", 3): ("num_on_side", 8, 0.03),
+    ("blob_test", 3): ("resolution", 8, 0.03),
     ("feedback_event", 3): ("resolution", 8, 3e-7),
     ("cooling_multidt", 3): ("resolution", 8, 0.001),
 }

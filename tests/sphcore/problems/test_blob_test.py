@@ -42,7 +42,7 @@ def test_generator(n):
     r > R with v_x = 1 and u_wind; the wind lattice has 4 x 2 k^3 sites minus those cut out; the
     cloud count is its lattice density times the sphere's volume to within the lattice's surface
     effect: 3 per cent at 32 (SWIFT: ~350; 331 here), 24 per cent at 16 (51 against 41)."""
-    ic = bt.generate(3, num_on_side=n)
+    ic = bt.generate(3, resolution=n)
     ic.validate()
     s = bt.state(n)
     n_c, n_w = bt.particle_counts(n)
@@ -63,19 +63,19 @@ def test_generator(n):
 
 def test_generator_rejects_odd_lattice():
     with pytest.raises(ProblemParameterError):
-        bt.generate(3, num_on_side=33)
+        bt.generate(3, resolution=33)
 
 
 def test_metrics_on_the_lattice_state():
     """With the lattice densities the whole cloud counts as cloud (f = 1) and nothing of the wind
     does; heating the cloud above 0.9 u_wind, or diluting it below 0.64 rho_cloud, removes it.
-    Without the generator options (``sph plot``) num_on_side is inferred from N."""
-    ic = bt.generate(3, num_on_side=16)
+    Without the generator options (``sph plot``) the resolution is inferred from N."""
+    ic = bt.generate(3, resolution=16)
     s = bt.state(16)
     n_c, _ = bt.particle_counts(16)
     rho = np.where(np.arange(ic.n) < n_c, s["rho_cloud"], s["rho_wind"])
     fields = dict(x=ic.x, v=ic.v, rho=rho, u=ic.u, h=ic.h)
-    m = bt.error_metrics(fields, 0.31, GAMMA, num_on_side=16)
+    m = bt.error_metrics(fields, 0.31, GAMMA, resolution=16)
     assert m["cloud_fraction"] == 1.0 and m["cloud_velocity"] == 0.0
     assert m["t_over_tcc"] == pytest.approx(0.31 / s["t_cc"])
     assert bt.error_metrics(fields, 0.0, GAMMA)["cloud_fraction"] == 1.0      # inferred 16
@@ -88,10 +88,10 @@ def test_metrics_on_the_lattice_state():
 
 
 def test_plot_writes_png(tmp_path):
-    ic = bt.generate(3, num_on_side=16)
+    ic = bt.generate(3, resolution=16)
     path = tmp_path / "blob.png"
     bt.plot(dict(x=ic.x, v=ic.v, rho=np.full(ic.n, 32.0), u=ic.u, h=ic.h), 0.0, path, GAMMA,
-            title="sphenix", num_on_side=16)
+            title="sphenix", resolution=16)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -104,7 +104,7 @@ def test_smoke_run_sphenix(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         scene = load_scene("configs/blob_test_3d.yml",
-                           ["InitialConditions:num_on_side=16", "TimeIntegration:time_end=0.1",
+                           ["InitialConditions:resolution=16", "TimeIntegration:time_end=0.1",
                             "Snapshots:delta_time=0.1"],
                            scheme="sphenix", scheme_lookup=get_scheme, problem_lookup=get_problem)
     sim = Simulation(scene, tmp_path, overwrite=True, progress=False)
