@@ -263,9 +263,11 @@ class MPIDomain:
                 break
             margin *= 2.0
             self._timers["halo_retries"] += 1
+        # the loops write only active particles (convert_quantities: every particle)
         own = sim.particles
+        back = halo.local if "convert" in stages else active
         for name in own.field_names():
-            own[name][halo.local] = halo.merged[name][halo.merged_of_own[halo.local]]
+            own[name][back] = halo.merged[name][halo.merged_of_own[back]]
         self.work += len(active)
 
     def _exchange_halo(self, sim, active, margin) -> "Halo":
