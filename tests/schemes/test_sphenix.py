@@ -444,6 +444,27 @@ def test_sod_viscosity_switch(sod):
         np.testing.assert_allclose(p.alpha_V[ahead], expected, rtol=1e-3)
 
 
+def test_sod_3d_l1(tmp_path):
+    """3D Sod (configs/sod_shock_3d.yml: BCC lattices, quartic spline, individual time-steps) at
+    resolution 16 against the exact solution: windowed L1 of rho, P, v below the measured SPHENIX
+    values (0.0402, 0.0574, 0.0799) + 10 per cent (deterministic run), and rho within 10 per cent
+    of traditional SPH's on the same ICs (measured 0.0455). Measured at resolution 32 (not run
+    here, 60 s): SPHENIX 0.0272, 0.0321, 0.0453 (traditional 0.0266, 0.0327, 0.0441), a reduction
+    by 1.5-1.8 per doubling, and a contact pressure L1 of 0.029 against traditional's 0.038."""
+    out = {}
+    for scheme in ("sphenix", "traditional"):
+        scene = load_scene("configs/sod_shock_3d.yml", ["InitialConditions:resolution=16"], scheme=scheme,
+                           scheme_lookup=get_scheme, problem_lookup=get_problem)
+        sim = Simulation(scene, tmp_path / scheme, overwrite=True, progress=False)
+        summary = sim.run()
+        p = sim.particles
+        out[scheme] = error_metrics(dict(x=p.x, v=p.v, rho=p.rho, P=p.P, u=p.u, h=p.h), summary["time"],
+                                    GAMMA, dim=3)
+    for q, measured in (("rho", 0.0402), ("P", 0.0574), ("v", 0.0799)):
+        assert out["sphenix"][f"L1_{q}"] < 1.1 * measured, (q, out["sphenix"][f"L1_{q}"])
+    assert out["sphenix"]["L1_rho"] < 1.1 * out["traditional"]["L1_rho"]
+
+
 def test_sod_individual_steps(sod, tmp_path):
     """The default integrator (individual steps, time-step limiter) at 800: the switches see each
     particle's own Dt and inactive neighbours' drifted values. L1 stays within 25 percent of the
