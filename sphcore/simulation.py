@@ -219,7 +219,8 @@ class Simulation:
         self.timers["tree"] += wallclock.perf_counter() - t0
 
     def _hydro_loops(self, active):
-        self.domain.loops(self, active, ("density", "gradient", "force"))
+        gradient = ("gradient",) if "gradient" in self.scheme.loops else ()
+        self.domain.loops(self, active, ("density",) + gradient + ("force",))
         self.updates += len(active)
 
     def _drift_to(self, t: float):
