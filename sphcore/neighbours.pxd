@@ -1,5 +1,7 @@
 # Adaptive neighbour search: a binary tree over particles sorted along a Morton curve.
-# Queries return candidate *leaves*; loops then test each particle against each leaf's box.
+# A query group's tree walk returns candidate *leaves* (with their particles' positions gathered
+# in rows); each particle of the group then tests the leaves' boxes and scans the particles of
+# those within reach (find_neighbours).
 # Each node holds its particles' bounding box and their largest support radius H, so gather
 # (r < H_i) and symmetric (r < max(H_i, H_j)) queries prune correctly for any spread of h.
 
@@ -26,48 +28,55 @@ ctypedef struct TreeData:
     double half_box[3]
     int periodic[3]
 
-ctypedef struct IntBuffer:
-    int* data
-    int size
+# Per-group candidate leaves (loops.pxi): the leaves a group's tree walk returns, in curve (array)
+# order, each with its particle range and, per axis, the periodic image that the minimum-image
+# convention picks for *every* pair (i in the group, j in the leaf) alike: then the pair separation
+# is a plain difference (plus a constant shift), with no per-pair image test. Leaves for which the
+# image differs between such pairs (small periodic boxes) keep the per-pair minimum image.
+cdef enum:
+    CAND_ROWS = 11       # double rows per leaf (Candidates.test)
+    CAND_IROWS = 4       # int rows per leaf (Candidates.info)
+    CAND_PROWS = 4       # double rows per candidate particle (Candidates.p)
+    CAND_PLAIN = 0       # no shift on any axis
+    CAND_SHIFTED = 1     # dx_k = (x_i,k - x_j,k) + shift_k on the axes where shift_k != 0
+    CAND_GENERIC = 2     # per-pair nearest_image
+
+ctypedef struct Candidates:
+    double* test         # CAND_ROWS rows of `capacity` doubles, one column per leaf: rows 0-2 the
+                         # low corner of the leaf's box as seen from the group (lo - shift), rows
+                         # 3-5 the high corner, row 6 H_max^2, row 7 scratch, rows 8-10 the shift
+    int* info            # CAND_IROWS rows of `capacity` ints: the leaf's first and end positions
+                         # in the particle rows (the end padded to an even count), j - position,
+                         # kind
+    int* passing         # scratch: the leaves that pass one particle's box test
+    int n
+    int capacity
+    double* p            # CAND_PROWS rows of `pcapacity` doubles: x, y, z of the candidate leaves'
+                         # particles (leaf after leaf, so in array order) and (gamma h)^2 (symmetric
+                         # walks only); padding slots hold +inf positions and H^2 = 0
+    int n_particles      # positions used (with padding): a bound on any i's neighbour count
+    int pcapacity
+
+# The neighbours of one particle in array order: index, r^2 and dx = x_i - x_j (minimum image).
+ctypedef struct Neighbours:
+    int* j
+    double* r2
+    double* dx           # 3 per neighbour
+    int n
     int capacity
 
 
-cdef int buffer_init(IntBuffer* b, int capacity) noexcept nogil
-cdef void buffer_free(IntBuffer* b) noexcept nogil
-cdef int collect_candidates(const TreeData* t, const double* lo, const double* hi, double reach,
-                            bint symmetric, IntBuffer* out) noexcept nogil
-
-
-cdef inline double point_box_distance2(const TreeData* t, const double* x, const TreeNode* node) noexcept nogil:
-    """Squared distance from point x to a node's box (minimum image on periodic axes; x and the
-    box lie in [0, L) there)."""
-    cdef double d2 = 0.0, g, g2
-    cdef int k
-    for k in range(3):
-        g = node.lo[k] - x[k]
-        g2 = x[k] - node.hi[k]
-        if g2 > g:
-            g = g2
-        if g > 0.0:
-            if t.periodic[k]:
-                g2 = node.lo[k] + t.box[k] - x[k]
-                if g2 < g:
-                    g = g2
-                g2 = x[k] - node.hi[k] + t.box[k]
-                if g2 < g:
-                    g = g2
-            d2 += g * g
-    return d2
-
-
-cdef inline double nearest_image(double dx, double box, double half_box, int periodic) noexcept nogil:
-    """Minimum-image separation along one axis (positions lie in [0, box) on periodic axes)."""
-    if periodic:
-        if dx > half_box:
-            return dx - box
-        if dx < -half_box:
-            return dx + box
-    return dx
+cdef int candidates_init(Candidates* c, int capacity) noexcept nogil
+cdef void candidates_free(Candidates* c) noexcept nogil
+cdef int group_candidates(const TreeData* t, const double* lo, const double* hi, double reach,
+                          bint symmetric, const double* x, const double* h, double gamma,
+                          Candidates* out) noexcept nogil
+cdef int neighbours_init(Neighbours* nb, int capacity) noexcept nogil
+cdef void neighbours_free(Neighbours* nb) noexcept nogil
+cdef int neighbours_reserve(Neighbours* nb, int capacity) noexcept nogil
+cdef void find_neighbours(const TreeData* t, const double* x, const double* h, double gamma, int i,
+                          double Hi, bint symmetric, const Candidates* cand,
+                          Neighbours* out) noexcept nogil
 
 
 cdef class Tree:

@@ -1,6 +1,7 @@
 """Tree construction, refitting and neighbour queries (compiled; see neighbours.pxd)."""
 from libc.stdlib cimport free, malloc, realloc
-from libc.math cimport sqrt
+from libc.string cimport memcpy
+from libc.math cimport INFINITY, sqrt
 from sphcore.kernels cimport dmax as fmax, dmin as fmin
 from cython.parallel cimport parallel, prange
 
@@ -8,32 +9,137 @@ import numpy as np
 
 cdef int MORTON_BITS = 21
 
+cdef extern from *:
+    """
+    #include <math.h>
+    #if defined(__SSE2__)
+    #include <emmintrin.h>
+    #endif
 
-cdef int buffer_init(IntBuffer* b, int capacity) noexcept nogil:
-    b.data = <int*> malloc(capacity * sizeof(int))
-    b.size = 0
-    b.capacity = capacity
-    return 0 if b.data != NULL else -1
+    /* Squared distance from a point to each of n boxes stored as rows (lo0, lo1, lo2, hi0, hi1,
+       hi2) of `stride` doubles: max(lo - x, x - hi, 0) per axis, squared and summed. The loop has
+       no branches, so GCC vectorises it; its comparisons cannot trap, which GCC must be told. */
+    #if defined(__GNUC__) && !defined(__clang__)
+    __attribute__((optimize("no-trapping-math")))
+    #endif
+    static void sph_box_distance2(int n, const double* restrict box, int stride, double x0, double x1,
+                                  double x2, double* restrict out)
+    {
+        const double *lo0 = box, *lo1 = box + stride, *lo2 = box + 2 * stride;
+        const double *hi0 = box + 3 * stride, *hi1 = box + 4 * stride, *hi2 = box + 5 * stride;
+        for (int l = 0; l < n; l++) {
+            double g, g2, d2;
+            g = lo0[l] - x0; g2 = x0 - hi0[l]; g = g > g2 ? g : g2; g = g > 0.0 ? g : 0.0;
+            d2 = g * g;
+            g = lo1[l] - x1; g2 = x1 - hi1[l]; g = g > g2 ? g : g2; g = g > 0.0 ? g : 0.0;
+            d2 = d2 + g * g;
+            g = lo2[l] - x2; g2 = x2 - hi2[l]; g = g > g2 ? g : g2; g = g > 0.0 ? g : 0.0;
+            out[l] = d2 + g * g;
+        }
+    }
 
+    static inline double sph_nearest_image(double dx, double box, double half_box, int periodic)
+    {
+        if (periodic) {
+            if (dx > half_box)
+                return dx - box;
+            if (dx < -half_box)
+                return dx + box;
+        }
+        return dx;
+    }
 
-cdef void buffer_free(IntBuffer* b) noexcept nogil:
-    free(b.data)
-    b.data = NULL
-    b.size = 0
-    b.capacity = 0
-
-
-cdef inline int buffer_push(IntBuffer* b, int value) noexcept nogil:
-    cdef int* grown
-    if b.size == b.capacity:
-        grown = <int*> realloc(b.data, 2 * (b.size + 16) * sizeof(int))
-        if grown == NULL:
-            return -1
-        b.data = grown
-        b.capacity = 2 * (b.size + 16)
-    b.data[b.size] = value
-    b.size += 1
-    return 0
+    /* The hits of one particle x among the particles of the passing candidate leaves (see
+       Candidates in neighbours.pxd), in order: each position m (particle j = m + off) with
+       r^2 < H2, or also r^2 < H2j[m] when H2j != NULL, except j == i. Writes j, r^2 and dx = x - x_j
+       with exactly the rounded operations of `dx_k = nearest_image(x_k - x_j,k)`,
+       `r2 = (dx0 * dx0 + dx1 * dx1) + dx2 * dx2`; returns the number of hits. */
+    static int sph_scan(int np, const int* restrict passing, const int* restrict info, int cap,
+                        const double* restrict shift, const double* restrict p, int pcap,
+                        const double* restrict H2j, const double* restrict x, double H2, int i,
+                        const double* box, const double* half_box, const int* periodic,
+                        int* restrict oj, double* restrict orr, double* restrict odx)
+    {
+        const double *px = p, *py = p + pcap, *pz = p + 2 * pcap;
+        const int *lm0 = info, *lm1 = info + cap, *loff = info + 2 * cap, *lkind = info + 3 * cap;
+        const double x0 = x[3 * i], x1 = x[3 * i + 1], x2 = x[3 * i + 2];
+        int n = 0;
+    #if defined(__SSE2__)
+        const __m128d X0 = _mm_set1_pd(x0), X1 = _mm_set1_pd(x1), X2 = _mm_set1_pd(x2);
+        const __m128d HH = _mm_set1_pd(H2);
+    #endif
+        for (int q = 0; q < np; q++) {
+            const int l = passing[q], m1 = lm1[l], off = loff[l], kind = lkind[l];
+            int m = lm0[l];
+    #if defined(__SSE2__)
+            if (kind == 0) {            /* CAND_PLAIN, two particles at a time: dx = x - x_j */
+                for (; m < m1; m += 2) {
+                    __m128d d0 = _mm_sub_pd(X0, _mm_loadu_pd(px + m));
+                    __m128d d1 = _mm_sub_pd(X1, _mm_loadu_pd(py + m));
+                    __m128d d2 = _mm_sub_pd(X2, _mm_loadu_pd(pz + m));
+                    __m128d r2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(d0, d0), _mm_mul_pd(d1, d1)),
+                                            _mm_mul_pd(d2, d2));
+                    __m128d hit = _mm_cmplt_pd(r2, HH);
+                    int mask;
+                    if (H2j != NULL)
+                        hit = _mm_or_pd(hit, _mm_cmplt_pd(r2, _mm_loadu_pd(H2j + m)));
+                    mask = _mm_movemask_pd(hit);
+                    if (mask) {
+                        if ((mask & 1) && m + off != i) {
+                            oj[n] = m + off;
+                            _mm_storel_pd(orr + n, r2);
+                            _mm_storel_pd(odx + 3 * n, d0);
+                            _mm_storel_pd(odx + 3 * n + 1, d1);
+                            _mm_storel_pd(odx + 3 * n + 2, d2);
+                            n++;
+                        }
+                        if ((mask & 2) && m + 1 + off != i) {
+                            oj[n] = m + 1 + off;
+                            _mm_storeh_pd(orr + n, r2);
+                            _mm_storeh_pd(odx + 3 * n, d0);
+                            _mm_storeh_pd(odx + 3 * n + 1, d1);
+                            _mm_storeh_pd(odx + 3 * n + 2, d2);
+                            n++;
+                        }
+                    }
+                }
+                continue;
+            }
+    #endif
+            {                           /* one at a time (shifted and generic leaves) */
+                const double s0 = shift[l], s1 = shift[cap + l], s2 = shift[2 * cap + l];
+                for (; m < m1; m++) {
+                    double d0 = x0 - px[m], d1 = x1 - py[m], d2 = x2 - pz[m], r2;
+                    if (kind == 1) {    /* CAND_SHIFTED */
+                        if (s0 != 0.0) d0 = d0 + s0;
+                        if (s1 != 0.0) d1 = d1 + s1;
+                        if (s2 != 0.0) d2 = d2 + s2;
+                    } else if (kind == 2) {  /* CAND_GENERIC */
+                        d0 = sph_nearest_image(d0, box[0], half_box[0], periodic[0]);
+                        d1 = sph_nearest_image(d1, box[1], half_box[1], periodic[1]);
+                        d2 = sph_nearest_image(d2, box[2], half_box[2], periodic[2]);
+                    }
+                    r2 = d0 * d0 + d1 * d1 + d2 * d2;
+                    if ((r2 < H2 || (H2j != NULL && r2 < H2j[m])) && m + off != i) {
+                        oj[n] = m + off;
+                        orr[n] = r2;
+                        odx[3 * n] = d0;
+                        odx[3 * n + 1] = d1;
+                        odx[3 * n + 2] = d2;
+                        n++;
+                    }
+                }
+            }
+        }
+        return n;
+    }
+    """
+    void sph_box_distance2(int n, const double* box, int stride, double x0, double x1, double x2,
+                           double* out) noexcept nogil
+    int sph_scan(int n_passing, const int* passing, const int* info, int cap, const double* shift,
+                 const double* p, int pcap, const double* H2j, const double* x, double H2, int i,
+                 const double* box, const double* half_box, const int* periodic, int* oj,
+                 double* orr, double* odx) noexcept nogil
 
 
 cdef inline double box_distance2(const TreeData* t, const double* alo, const double* ahi,
@@ -51,34 +157,6 @@ cdef inline double box_distance2(const TreeData* t, const double* alo, const dou
             gap = fmin(gap, g)
         d2 += gap * gap
     return d2
-
-
-cdef int collect_candidates(const TreeData* t, const double* lo, const double* hi, double reach,
-                            bint symmetric, IntBuffer* out) noexcept nogil:
-    """Fill `out` with the node index of every leaf whose box lies within `reach` of the box
-    [lo, hi] (within max(reach, leaf H_max) when `symmetric`). Returns -1 on allocation failure."""
-    cdef int stack[128]
-    cdef int top = 0, ni
-    cdef double r
-    cdef const TreeNode* node
-    out.size = 0
-    stack[0] = 0
-    top = 1
-    while top > 0:
-        top -= 1
-        ni = stack[top]
-        node = &t.nodes[ni]
-        r = fmax(reach, node.hmax) if symmetric else reach
-        if box_distance2(t, lo, hi, node) >= r * r:
-            continue
-        if node.left < 0:
-            if buffer_push(out, ni) != 0:
-                return -1
-        else:
-            stack[top] = node.right
-            stack[top + 1] = node.left
-            top += 2
-    return 0
 
 
 def morton_order(double[:, ::1] x, box_size, periodic, int dim):
@@ -278,39 +356,29 @@ cdef class Tree:
 cdef void _group_pairs(const TreeData* t, int li, double[:, ::1] x, double[::1] H, bint symmetric,
                        long long* counts, const long long* offsets, int* indices) noexcept nogil:
     """Count (counts != NULL) or list the pairs of one group's particles."""
-    cdef const TreeNode* leaf = &t.nodes[t.groups[li]]
-    cdef const TreeNode* other
-    cdef IntBuffer buf
-    cdef int i, j, c, k
-    cdef long long pos
-    cdef double dx, r2, reach = 0.0, Hij, reach_i
-    for i in range(leaf.start, leaf.start + leaf.count):
+    cdef const TreeNode* group = &t.nodes[t.groups[li]]
+    cdef Candidates cand
+    cdef Neighbours nb
+    cdef int i, q
+    cdef double reach = 0.0
+    for i in range(group.start, group.start + group.count):
         reach = fmax(reach, H[i])
-    if buffer_init(&buf, 256) != 0:
+    if candidates_init(&cand, 256) != 0:
         return
-    collect_candidates(t, leaf.lo, leaf.hi, reach, symmetric, &buf)
-    for i in range(leaf.start, leaf.start + leaf.count):
-        pos = offsets[i] if offsets != NULL else 0
-        for c in range(buf.size):
-            other = &t.nodes[buf.data[c]]
-            reach_i = fmax(H[i], other.hmax) if symmetric else H[i]
-            if point_box_distance2(t, &x[i, 0], other) >= reach_i * reach_i:
-                continue
-            for j in range(other.start, other.start + other.count):
-                if j == i:
-                    continue
-                r2 = 0.0
-                for k in range(3):
-                    dx = nearest_image(x[i, k] - x[j, k], t.box[k], t.half_box[k], t.periodic[k])
-                    r2 = r2 + dx * dx
-                Hij = fmax(H[i], H[j]) if symmetric else H[i]
-                if r2 < Hij * Hij:
-                    if counts != NULL:
-                        counts[i] += 1
-                    else:
-                        indices[pos] = j
-                        pos += 1
-    buffer_free(&buf)
+    if neighbours_init(&nb, 256) != 0:
+        candidates_free(&cand)
+        return
+    if group_candidates(t, group.lo, group.hi, reach, symmetric, &x[0, 0], &H[0], 1.0, &cand) == 0 \
+            and neighbours_reserve(&nb, cand.n_particles) == 0:
+        for i in range(group.start, group.start + group.count):
+            find_neighbours(t, &x[0, 0], &H[0], 1.0, i, H[i], symmetric, &cand, &nb)
+            if counts != NULL:
+                counts[i] = nb.n
+            else:
+                for q in range(nb.n):
+                    indices[offsets[i] + q] = nb.j[q]
+    neighbours_free(&nb)
+    candidates_free(&cand)
 
 
 def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] bins,
@@ -326,28 +394,267 @@ def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] b
     marks_arr = np.full(n, 127, dtype=np.int8)
     cdef signed char[::1] marks = marks_arr
     cdef const TreeData* t = &tree.data
-    cdef const TreeNode* other
-    cdef IntBuffer buf
-    cdef int kk, i, j, c, k
-    cdef double dx, r2
+    cdef Candidates cand
+    cdef Neighbours nb
+    cdef int kk, i, j, q, failed = 0
     if starting.shape[0] == 0:
         return marks_arr
-    if buffer_init(&buf, 256) != 0:
+    if candidates_init(&cand, 256) != 0:
+        raise MemoryError("limiter: out of memory")
+    if neighbours_init(&nb, 256) != 0:
+        candidates_free(&cand)
         raise MemoryError("limiter: out of memory")
     with nogil:
         for kk in range(starting.shape[0]):
             i = starting[kk]
-            collect_candidates(t, &x[i, 0], &x[i, 0], H[i], False, &buf)
-            for c in range(buf.size):
-                other = &t.nodes[buf.data[c]]
-                for j in range(other.start, other.start + other.count):
-                    if j == i or bins[j] <= bins[i] + max_delta:
-                        continue
-                    r2 = 0.0
-                    for k in range(3):
-                        dx = nearest_image(x[i, k] - x[j, k], t.box[k], t.half_box[k], t.periodic[k])
-                        r2 = r2 + dx * dx
-                    if r2 < H[i] * H[i] and bins[i] < marks[j]:
-                        marks[j] = bins[i]
-    buffer_free(&buf)
+            if group_candidates(t, &x[i, 0], &x[i, 0], H[i], False, &x[0, 0], &H[0], 1.0, &cand) != 0 \
+                    or neighbours_reserve(&nb, cand.n_particles) != 0:
+                failed = 1
+                break
+            find_neighbours(t, &x[0, 0], &H[0], 1.0, i, H[i], False, &cand, &nb)
+            for q in range(nb.n):
+                j = nb.j[q]
+                if bins[j] > bins[i] + max_delta and bins[i] < marks[j]:
+                    marks[j] = bins[i]
+    neighbours_free(&nb)
+    candidates_free(&cand)
+    if failed:
+        raise MemoryError("limiter: out of memory")
     return marks_arr
+
+
+# ------------------------------------------------------------------------------------------------
+# Per-group candidate leaves and per-particle neighbour lists (the compiled hydro loops)
+
+cdef int candidates_init(Candidates* c, int capacity) noexcept nogil:
+    c.test = <double*> malloc(CAND_ROWS * capacity * sizeof(double))
+    c.info = <int*> malloc(CAND_IROWS * capacity * sizeof(int))
+    c.passing = <int*> malloc(capacity * sizeof(int))
+    c.p = <double*> malloc(CAND_PROWS * 8 * capacity * sizeof(double))
+    c.n = 0
+    c.capacity = capacity
+    c.n_particles = 0
+    c.pcapacity = 8 * capacity
+    if c.test == NULL or c.info == NULL or c.passing == NULL or c.p == NULL:
+        candidates_free(c)
+        return -1
+    return 0
+
+
+cdef void candidates_free(Candidates* c) noexcept nogil:
+    free(c.test)
+    free(c.info)
+    free(c.passing)
+    free(c.p)
+    c.test = NULL
+    c.info = NULL
+    c.passing = NULL
+    c.p = NULL
+    c.n = 0
+    c.capacity = 0
+    c.n_particles = 0
+    c.pcapacity = 0
+
+
+cdef int grow_rows(void** rows, int n_rows, int item, int used, int capacity,
+                   int new_capacity) noexcept nogil:
+    """Reallocate n_rows rows of `capacity` items of `item` bytes as rows of `new_capacity`,
+    keeping the first `used` of each. Returns -1 on allocation failure (the old rows are kept)."""
+    cdef char* bigger = <char*> malloc(n_rows * new_capacity * item)
+    cdef char* old = <char*> rows[0]
+    cdef int r
+    if bigger == NULL:
+        return -1
+    for r in range(n_rows):
+        memcpy(bigger + r * new_capacity * item, old + r * capacity * item, used * item)
+    free(old)
+    rows[0] = bigger
+    return 0
+
+
+cdef int candidates_grow_leaves(Candidates* c) noexcept nogil:
+    """Double the room for leaves, keeping the first c.n. Returns -1 on allocation failure."""
+    cdef int cap = 2 * c.capacity + 64
+    cdef int* passing = <int*> realloc(c.passing, cap * sizeof(int))
+    if passing == NULL:
+        return -1
+    c.passing = passing
+    if grow_rows(<void**> &c.test, CAND_ROWS, sizeof(double), c.n, c.capacity, cap) != 0 or \
+            grow_rows(<void**> &c.info, CAND_IROWS, sizeof(int), c.n, c.capacity, cap) != 0:
+        return -1
+    c.capacity = cap
+    return 0
+
+
+cdef int group_candidates(const TreeData* t, const double* lo, const double* hi, double reach,
+                          bint symmetric, const double* x, const double* h, double gamma,
+                          Candidates* out) noexcept nogil:
+    """The leaves within `reach` of the box [lo, hi] that holds the particles of a query group
+    (within max(reach, leaf H_max) when `symmetric`), in curve order, each with the image shift
+    of its pairs with the group, and their particles' positions (and (gamma h)^2 when
+    `symmetric`) in rows, in array order.
+
+    On a periodic axis, dx = x_i - x_j over i in the group and j in the leaf lies in
+    [fl(lo - l.hi), fl(hi - l.lo)] (rounded subtraction is monotonic), so when that interval
+    lies within [-L/2, L/2], above L/2 or below -L/2, nearest_image leaves every such dx alone,
+    subtracts L from all or adds L to all: the leaf's shift is exact for every pair. Otherwise the
+    leaf is CAND_GENERIC. Returns -1 on allocation failure."""
+    cdef int stack[128]
+    cdef int top, ni, k, kind, n = 0, cap, pcap, m, j, padded
+    cdef double r, dlo, dhi, margin, Hj, s
+    cdef const TreeNode* node
+    cdef double* test
+    cdef double* p
+    cdef int* info
+    out.n = 0
+    out.n_particles = 0
+    stack[0] = 0
+    top = 1
+    while top > 0:
+        top -= 1
+        ni = stack[top]
+        node = &t.nodes[ni]
+        r = fmax(reach, node.hmax) if symmetric else reach
+        if box_distance2(t, lo, hi, node) >= r * r:
+            continue
+        if node.left >= 0:
+            stack[top] = node.right
+            stack[top + 1] = node.left
+            top += 2
+            continue
+        if n == out.capacity and candidates_grow_leaves(out) != 0:
+            return -1
+        padded = node.count + (node.count & 1)
+        if out.n_particles + padded > out.pcapacity:
+            if grow_rows(<void**> &out.p, CAND_PROWS, sizeof(double), out.n_particles,
+                         out.pcapacity, 2 * (out.n_particles + padded) + 256) != 0:
+                return -1
+            out.pcapacity = 2 * (out.n_particles + padded) + 256
+        cap = out.capacity
+        test = out.test
+        info = out.info
+        kind = CAND_PLAIN
+        for k in range(3):
+            test[k * cap + n] = node.lo[k]
+            test[(3 + k) * cap + n] = node.hi[k]
+            test[(8 + k) * cap + n] = 0.0
+            if t.periodic[k]:
+                dlo = lo[k] - node.hi[k]
+                dhi = hi[k] - node.lo[k]
+                if dlo >= -t.half_box[k] and dhi <= t.half_box[k]:
+                    continue
+                if dlo > t.half_box[k]:
+                    s = -t.box[k]
+                elif dhi < -t.half_box[k]:
+                    s = t.box[k]
+                else:
+                    kind = CAND_GENERIC
+                    continue
+                if kind == CAND_PLAIN:
+                    kind = CAND_SHIFTED
+                test[(8 + k) * cap + n] = s
+                # The image box, widened by far more than the rounding of fl(fl(x_i - x_j) + shift)
+                # against the exact x_i - (x_j - shift) (a few ulp of L): the box test stays a
+                # lower bound of every pair's |dx|.
+                margin = 1e-12 * t.box[k]
+                test[k * cap + n] = (node.lo[k] - s) - margin
+                test[(3 + k) * cap + n] = (node.hi[k] - s) + margin
+        if kind == CAND_GENERIC:           # always passes the box test; sph_scan tests its pairs
+            for k in range(3):
+                test[k * cap + n] = -INFINITY
+                test[(3 + k) * cap + n] = INFINITY
+        test[6 * cap + n] = node.hmax * node.hmax
+        m = out.n_particles
+        info[n] = m
+        info[cap + n] = m + padded
+        info[2 * cap + n] = node.start - m
+        info[3 * cap + n] = kind
+        pcap = out.pcapacity
+        p = out.p
+        for j in range(node.start, node.start + node.count):
+            p[m] = x[3 * j]
+            p[pcap + m] = x[3 * j + 1]
+            p[2 * pcap + m] = x[3 * j + 2]
+            if symmetric:
+                Hj = gamma * h[j]
+                p[3 * pcap + m] = Hj * Hj
+            m += 1
+        if node.count & 1:                 # padding: never a hit
+            p[m] = INFINITY
+            p[pcap + m] = INFINITY
+            p[2 * pcap + m] = INFINITY
+            p[3 * pcap + m] = 0.0
+            m += 1
+        out.n_particles = m
+        n += 1
+        out.n = n
+    return 0
+
+
+cdef int neighbours_init(Neighbours* nb, int capacity) noexcept nogil:
+    nb.n = 0
+    nb.capacity = 0
+    nb.j = NULL
+    nb.r2 = NULL
+    nb.dx = NULL
+    return neighbours_reserve(nb, capacity)
+
+
+cdef void neighbours_free(Neighbours* nb) noexcept nogil:
+    free(nb.j)
+    free(nb.r2)
+    free(nb.dx)
+    nb.j = NULL
+    nb.r2 = NULL
+    nb.dx = NULL
+    nb.n = 0
+    nb.capacity = 0
+
+
+cdef int neighbours_reserve(Neighbours* nb, int capacity) noexcept nogil:
+    """Room for `capacity` neighbours (contents are not kept). Returns -1 on allocation failure."""
+    if capacity <= nb.capacity:
+        return 0
+    capacity = 2 * capacity + 64
+    free(nb.j)
+    free(nb.r2)
+    free(nb.dx)
+    nb.j = <int*> malloc(capacity * sizeof(int))
+    nb.r2 = <double*> malloc(capacity * sizeof(double))
+    nb.dx = <double*> malloc(3 * capacity * sizeof(double))
+    if nb.j == NULL or nb.r2 == NULL or nb.dx == NULL:
+        neighbours_free(nb)
+        return -1
+    nb.capacity = capacity
+    return 0
+
+
+cdef void find_neighbours(const TreeData* t, const double* x, const double* h, double gamma, int i,
+                          double Hi, bint symmetric, const Candidates* cand,
+                          Neighbours* out) noexcept nogil:
+    """Every j != i of the candidate leaves with r_ij < H_i (gather) or r_ij < max(H_i, gamma h_j)
+    (symmetric; the candidates must come from a symmetric walk), in increasing j, with r^2 and
+    dx = x_i - x_j exactly as nearest_image gives them (the same rounded operations as
+    `dx = nearest_image(x_i - x_j)`, `r2 = dx0^2 + dx1^2 + dx2^2`). `out` must have room for
+    cand.n_particles neighbours."""
+    cdef int cap = cand.capacity, nc = cand.n, l, np_ = 0
+    cdef const double* hmax2 = cand.test + 6 * cap
+    cdef double* bd2 = cand.test + 7 * cap
+    cdef int* passing = cand.passing
+    cdef double H2 = Hi * Hi, R2
+    # 1. distance^2 from x_i to every candidate leaf's (image) box: a lower bound of its r^2
+    sph_box_distance2(nc, cand.test, cap, x[3 * i], x[3 * i + 1], x[3 * i + 2], bd2)
+    # 2. the leaves within reach (max(H_i, H_max)^2 = max(H_i^2, H_max^2)), in order
+    if symmetric:
+        for l in range(nc):
+            R2 = hmax2[l] if hmax2[l] > H2 else H2
+            passing[np_] = l
+            np_ += bd2[l] < R2
+    else:
+        for l in range(nc):
+            passing[np_] = l
+            np_ += bd2[l] < H2
+    # 3. their particles
+    out.n = sph_scan(np_, passing, cand.info, cap, cand.test + 8 * cap, cand.p, cand.pcapacity,
+                     cand.p + 3 * cand.pcapacity if symmetric else NULL, x, H2, i, t.box,
+                     t.half_box, t.periodic, out.j, out.r2, out.dx)

@@ -8,27 +8,18 @@
 # and `loops` of its Scheme descriptor lists "gradient".
 
 
-cdef inline void gradient_particle(Ctx* x, const TreeData* t, int i, const IntBuffer* cand) noexcept nogil:
+cdef inline void gradient_particle(Ctx* x, const TreeData* t, int i, const Candidates* cand,
+                                   Neighbours* nb) noexcept nogil:
     cdef GradientAcc acc       # on this thread's stack
     cdef CoreFields* c = &x.c
-    cdef int cl, j
-    cdef const TreeNode* other
-    cdef double hinv = 1.0 / c.h[i], H = support(x, i)
-    cdef double H2 = H * H, r2, r, wi, wi_du, dx[3]
+    cdef int q
+    cdef double hinv = 1.0 / c.h[i], r, wi, wi_du
+    find_neighbours(t, c.x, c.h, x.k.gamma, i, support(x, i), False, cand, nb)
     scheme_gradient_begin(x, i, &acc)
-    for cl in range(cand.size):
-        other = &t.nodes[cand.data[cl]]
-        if point_box_distance2(t, &c.x[3 * i], other) >= H2:
-            continue
-        for j in range(other.start, other.start + other.count):
-            if j == i:
-                continue
-            r2 = pair_separation(c, i, j, dx)
-            if r2 >= H2:
-                continue
-            r = sqrt(r2)
-            kernel_deval(&x.k, r * hinv, &wi, &wi_du)
-            scheme_gradient_pair(x, i, j, r, dx, wi, wi_du, &acc)
+    for q in range(nb.n):
+        r = sqrt(nb.r2[q])
+        kernel_deval(&x.k, r * hinv, &wi, &wi_du)
+        scheme_gradient_pair(x, i, nb.j[q], r, &nb.dx[3 * q], wi, wi_du, &acc)
     scheme_end_gradient(x, i, &acc)
 
 
@@ -36,31 +27,25 @@ cdef int gradient_pass(Ctx* x, const TreeData* t, const int* groups, int n_group
                        const unsigned char* active) noexcept nogil:
     cdef int gi, i
     cdef int failed[1]
-    cdef double reach
     cdef const TreeNode* group
-    cdef IntBuffer* cand       # one per thread: assigned inside the parallel block, so private
+    cdef LoopBuffers* buf      # one per thread: assigned inside the parallel block, so private
     failed[0] = 0
     with parallel():
-        cand = <IntBuffer*> malloc(sizeof(IntBuffer))
-        if cand == NULL or buffer_init(cand, 1024) != 0:
+        buf = loop_buffers_new()
+        if buf == NULL:
             failed[0] = 1
         for gi in prange(n_groups, schedule="dynamic", chunksize=4):
-            if cand == NULL:
+            if buf == NULL:
                 continue
             group = &t.nodes[t.groups[groups[gi]]]
-            reach = 0.0
-            for i in range(group.start, group.start + group.count):
-                if active[i]:
-                    reach = fmax(reach, support(x, i))
-            if collect_candidates(t, group.lo, group.hi, reach, False, cand) != 0:
+            if start_group(x, t, group, flagged_reach(x, group, active), False, buf) != 0:
                 failed[0] = 1
                 continue
             for i in range(group.start, group.start + group.count):
-                if active[i]:
-                    gradient_particle(x, t, i, cand)
-        if cand != NULL:
-            buffer_free(cand)
-            free(cand)
+                if not active[i]:
+                    continue
+                gradient_particle(x, t, i, &buf.group, &buf.nb)
+        loop_buffers_free(buf)
     return -failed[0]
 
 

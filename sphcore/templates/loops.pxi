@@ -33,8 +33,9 @@ import numpy as np
 from sphcore.core_fields cimport CORE_ABI_VERSION, CoreFields, CoreParams, fill_core_fields
 from sphcore.core_fields import core_abi_version
 from sphcore.kernels cimport Kernel, KernelFunction, kernel_deval, pow_dim, dmax as fmax, dmin as fmin
-from sphcore.neighbours cimport (IntBuffer, Tree, TreeData, TreeNode, buffer_free, buffer_init,
-                                 collect_candidates, nearest_image, point_box_distance2)
+from sphcore.neighbours cimport (Candidates, Neighbours, Tree, TreeData, TreeNode, candidates_free,
+                                 candidates_init, find_neighbours, group_candidates,
+                                 neighbours_free, neighbours_init, neighbours_reserve)
 
 cnp.import_array()
 
@@ -76,14 +77,49 @@ cdef class SchemeState:
         self.x.cp.time_base = time_base
 
 
-cdef inline double pair_separation(const CoreFields* c, int i, int j, double* dx) noexcept nogil:
-    """dx = x_i - x_j (minimum image); returns r^2."""
-    cdef double r2 = 0.0
-    cdef int k
-    for k in range(3):
-        dx[k] = nearest_image(c.x[3 * i + k] - c.x[3 * j + k], c.box[k], c.half_box[k], c.periodic[k])
-        r2 += dx[k] * dx[k]
-    return r2
+ctypedef struct LoopBuffers:
+    Candidates group     # the current group's candidate leaves (and their particles' rows)
+    Neighbours nb        # the current particle's neighbours
+
+
+cdef inline LoopBuffers* loop_buffers_new() noexcept nogil:
+    """A thread's candidate and neighbour buffers, or NULL when out of memory."""
+    cdef LoopBuffers* b = <LoopBuffers*> malloc(sizeof(LoopBuffers))
+    if b == NULL:
+        return NULL
+    if candidates_init(&b.group, 256) != 0:
+        free(b)
+        return NULL
+    if neighbours_init(&b.nb, 1024) != 0:
+        candidates_free(&b.group)
+        free(b)
+        return NULL
+    return b
+
+
+cdef inline void loop_buffers_free(LoopBuffers* b) noexcept nogil:
+    if b != NULL:
+        candidates_free(&b.group)
+        neighbours_free(&b.nb)
+        free(b)
+
+
+cdef inline double flagged_reach(const Ctx* x, const TreeNode* node, const unsigned char* flags) noexcept nogil:
+    """Largest support radius of the node's flagged particles (0 if none)."""
+    cdef double reach = 0.0
+    cdef int i
+    for i in range(node.start, node.start + node.count):
+        if flags[i]:
+            reach = fmax(reach, support(x, i))
+    return reach
+
+
+cdef inline int start_group(const Ctx* x, const TreeData* t, const TreeNode* group, double reach,
+                            bint symmetric, LoopBuffers* b) noexcept nogil:
+    """The candidates of a group whose flagged particles reach `reach`. Returns -1 on failure."""
+    if group_candidates(t, group.lo, group.hi, reach, symmetric, x.c.x, x.c.h, x.k.gamma, &b.group) != 0:
+        return -1
+    return neighbours_reserve(&b.nb, b.group.n_particles)
 
 
 cdef inline double particle_dt(const Ctx* x, int i) noexcept nogil:
@@ -102,36 +138,28 @@ cdef inline double support(const Ctx* x, int i) noexcept nogil:
 # ------------------------------------------------------------------------------------------------
 # Density loop and smoothing-length iteration (kernels.md section 5)
 
-cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const IntBuffer* cand,
-                                        double* left, double* right) noexcept nogil:
+cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const Candidates* cand,
+                                        Neighbours* nb, double* left, double* right) noexcept nogil:
     """Density sums of i at its current h, then one Newton step. Returns 1 if accepted."""
     cdef CoreFields* c = &x.c
-    cdef int d = c.dim, cl, j
-    cdef const TreeNode* other
+    cdef int d = c.dim, q, j
     cdef double h_old = c.h[i], hinv = 1.0 / h_old, H = x.k.gamma * h_old
-    cdef double H2 = H * H, r2, r, ui, wi, wi_du, dx[3]
+    cdef double r, ui, wi, wi_du
     cdef double wc = 0.0, wc_dh = 0.0, rs = 0.0, rs_dh = 0.0, dwdh
     cdef DensityAcc acc
+    find_neighbours(t, c.x, c.h, x.k.gamma, i, H, False, cand, nb)
     scheme_density_init(x, i, &acc)
-    for cl in range(cand.size):
-        other = &t.nodes[cand.data[cl]]
-        if point_box_distance2(t, &c.x[3 * i], other) >= H2:
-            continue
-        for j in range(other.start, other.start + other.count):
-            if j == i:
-                continue
-            r2 = pair_separation(c, i, j, dx)
-            if r2 >= H2:
-                continue
-            r = sqrt(r2)
-            ui = r * hinv
-            kernel_deval(&x.k, ui, &wi, &wi_du)
-            dwdh = d * wi + ui * wi_du
-            wc += wi
-            wc_dh -= dwdh
-            rs += c.m[j] * wi
-            rs_dh -= c.m[j] * dwdh
-            scheme_density_pair(x, i, j, r, dx, wi, wi_du, &acc)
+    for q in range(nb.n):
+        j = nb.j[q]
+        r = sqrt(nb.r2[q])
+        ui = r * hinv
+        kernel_deval(&x.k, ui, &wi, &wi_du)
+        dwdh = d * wi + ui * wi_du
+        wc += wi
+        wc_dh -= dwdh
+        rs += c.m[j] * wi
+        rs_dh -= c.m[j] * dwdh
+        scheme_density_pair(x, i, j, r, &nb.dx[3 * q], wi, wi_du, &acc)
 
     cdef bint no_ngb = wc < 1e-5 * x.k.w_root
     cdef double h_new, f, fp, hd_inv, h
@@ -183,38 +211,35 @@ cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const 
     return 1
 
 
-cdef int density_pass(Ctx* x, const TreeData* t, const int* leaves, int n_leaves,
+cdef int density_pass(Ctx* x, const TreeData* t, const int* groups, int n_groups,
                       unsigned char* pending, double* left, double* right) noexcept nogil:
-    """One iteration over the pending particles of the given leaves. Returns -1 on failure."""
-    cdef int li, i
+    """One iteration over the pending particles of the given groups. Returns -1 on failure."""
+    cdef int gi, i
     cdef int failed[1]
     cdef double reach
-    cdef const TreeNode* leaf
-    cdef IntBuffer* cand       # one per thread: assigned inside the parallel block, so private
+    cdef const TreeNode* group
+    cdef LoopBuffers* buf      # one per thread: assigned inside the parallel block, so private
     failed[0] = 0
     with parallel():
-        cand = <IntBuffer*> malloc(sizeof(IntBuffer))
-        if cand == NULL or buffer_init(cand, 1024) != 0:
+        buf = loop_buffers_new()
+        if buf == NULL:
             failed[0] = 1
-        for li in prange(n_leaves, schedule="dynamic", chunksize=4):
-            if cand == NULL:
+        for gi in prange(n_groups, schedule="dynamic", chunksize=4):
+            if buf == NULL:
                 continue
-            leaf = &t.nodes[t.groups[leaves[li]]]
-            reach = 0.0
-            for i in range(leaf.start, leaf.start + leaf.count):
-                if pending[i]:
-                    reach = fmax(reach, support(x, i))
+            group = &t.nodes[t.groups[groups[gi]]]
+            reach = flagged_reach(x, group, pending)
             if reach == 0.0:
                 continue
-            if collect_candidates(t, leaf.lo, leaf.hi, reach, False, cand) != 0:
+            if start_group(x, t, group, reach, False, buf) != 0:
                 failed[0] = 1
                 continue
-            for i in range(leaf.start, leaf.start + leaf.count):
-                if pending[i] and density_update_particle(x, t, i, cand, left, right):
+            for i in range(group.start, group.start + group.count):
+                if not pending[i]:
+                    continue
+                if density_update_particle(x, t, i, &buf.group, &buf.nb, left, right):
                     pending[i] = 0
-        if cand != NULL:
-            buffer_free(cand)
-            free(cand)
+        loop_buffers_free(buf)
     return -failed[0]
 
 
@@ -260,63 +285,47 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
 # ------------------------------------------------------------------------------------------------
 # Force loop: neighbours with r < max(H_i, H_j), accumulating into active i only
 
-cdef inline void force_particle(Ctx* x, const TreeData* t, int i, const IntBuffer* cand) noexcept nogil:
+cdef inline void force_particle(Ctx* x, const TreeData* t, int i, const Candidates* cand,
+                                Neighbours* nb) noexcept nogil:
     """Force sums of active i over every j with r < max(H_i, H_j)."""
     cdef ForceAcc acc          # on this thread's stack
-    cdef int cl, j
-    cdef double r2, Hj, reach_i, dx[3]
-    cdef double Hi = support(x, i)
-    cdef const TreeNode* other
+    cdef int q, j
     cdef signed char min_bin = MIN_NGB_BIN_UNSET, b
+    find_neighbours(t, x.c.x, x.c.h, x.k.gamma, i, support(x, i), True, cand, nb)
     scheme_force_begin(x, i, &acc)
-    for cl in range(cand.size):
-        other = &t.nodes[cand.data[cl]]
-        reach_i = fmax(Hi, other.hmax)
-        if point_box_distance2(t, &x.c.x[3 * i], other) >= reach_i * reach_i:
-            continue
-        for j in range(other.start, other.start + other.count):
-            if j == i:
-                continue
-            r2 = pair_separation(&x.c, i, j, dx)
-            Hj = support(x, j)
-            if r2 < Hi * Hi or r2 < Hj * Hj:
-                scheme_force_pair(x, i, j, sqrt(r2), dx, &acc)
-                b = x.c.time_bin[j]
-                if 0 < b < min_bin:
-                    min_bin = b
+    for q in range(nb.n):
+        j = nb.j[q]
+        scheme_force_pair(x, i, j, sqrt(nb.r2[q]), &nb.dx[3 * q], &acc)
+        b = x.c.time_bin[j]
+        if 0 < b < min_bin:
+            min_bin = b
     scheme_end_force(x, i, &acc)
     x.c.min_ngb_bin[i] = min_bin
 
 
-cdef int force_pass(Ctx* x, const TreeData* t, const int* leaves, int n_leaves,
+cdef int force_pass(Ctx* x, const TreeData* t, const int* groups, int n_groups,
                     const unsigned char* active) noexcept nogil:
-    cdef int li, i
+    cdef int gi, i
     cdef int failed[1]
-    cdef double reach
-    cdef const TreeNode* leaf
-    cdef IntBuffer* cand       # one per thread: assigned inside the parallel block, so private
+    cdef const TreeNode* group
+    cdef LoopBuffers* buf      # one per thread: assigned inside the parallel block, so private
     failed[0] = 0
     with parallel():
-        cand = <IntBuffer*> malloc(sizeof(IntBuffer))
-        if cand == NULL or buffer_init(cand, 1024) != 0:
+        buf = loop_buffers_new()
+        if buf == NULL:
             failed[0] = 1
-        for li in prange(n_leaves, schedule="dynamic", chunksize=4):
-            if cand == NULL:
+        for gi in prange(n_groups, schedule="dynamic", chunksize=4):
+            if buf == NULL:
                 continue
-            leaf = &t.nodes[t.groups[leaves[li]]]
-            reach = 0.0
-            for i in range(leaf.start, leaf.start + leaf.count):
-                if active[i]:
-                    reach = fmax(reach, support(x, i))
-            if collect_candidates(t, leaf.lo, leaf.hi, reach, True, cand) != 0:
+            group = &t.nodes[t.groups[groups[gi]]]
+            if start_group(x, t, group, flagged_reach(x, group, active), True, buf) != 0:
                 failed[0] = 1
                 continue
-            for i in range(leaf.start, leaf.start + leaf.count):
-                if active[i]:
-                    force_particle(x, t, i, cand)
-        if cand != NULL:
-            buffer_free(cand)
-            free(cand)
+            for i in range(group.start, group.start + group.count):
+                if not active[i]:
+                    continue
+                force_particle(x, t, i, &buf.group, &buf.nb)
+        loop_buffers_free(buf)
     return -failed[0]
 
 

@@ -1,8 +1,12 @@
 """Neighbour search against brute force: random points, h varying 30x, periodic and open, 1/2/3D."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from sphcore.neighbours import Tree, morton_order
+
+SOD_3D = Path(__file__).resolve().parents[2] / "configs" / "sod_shock_3d.yml"
 
 
 def brute_force(x, H, box, periodic, symmetric):
@@ -58,3 +62,54 @@ def test_refit_after_motion_keeps_queries_exact():
     offsets, idx = tree.neighbour_lists(x, H, False)
     expected = brute_force(x, H, box, per, False)
     assert all(set(idx[offsets[i]:offsets[i + 1]]) == expected[i] for i in range(n))
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+@pytest.mark.parametrize("symmetric", [False, True])
+def test_lists_in_array_order_whatever_the_tree(periodic, symmetric):
+    """Each particle's neighbours come in increasing index order, the same sequence for any leaf and
+    group size (the loops' sums must not depend on the tree: MPI reproduces them bit for bit).
+    A small periodic box makes some candidate leaves need the per-pair minimum image."""
+    rng = np.random.default_rng(7 + periodic + 2 * symmetric)
+    n, box = 1200, np.array([1.0, 0.4, 0.6])
+    per = np.array([periodic] * 3)
+    x = rng.random((n, 3)) * box
+    H = 0.05 * np.exp(rng.uniform(np.log(0.5), np.log(4.0), n))
+    perm, keys = morton_order(x, box, per, 3)
+    x, H = np.ascontiguousarray(x[perm]), np.ascontiguousarray(H[perm])
+    lists = []
+    for leaf, group in ((8, 32), (1, 1), (4, 16), (16, 256)):
+        offsets, idx = Tree(x, H, keys, box, per, leaf_size=leaf, group_size=group).neighbour_lists(x, H, symmetric)
+        for i in range(0, n, 7):
+            assert np.all(np.diff(idx[offsets[i]:offsets[i + 1]]) > 0)
+        lists.append((offsets, idx))
+    for offsets, idx in lists[1:]:
+        np.testing.assert_array_equal(offsets, lists[0][0])
+        np.testing.assert_array_equal(idx, lists[0][1])
+
+
+@pytest.mark.parametrize("scheme", ["traditional", "sphenix", "anarchy-pe"])
+def test_hydro_results_do_not_depend_on_the_tree(tmp_path, monkeypatch, scheme):
+    """Density, gradient and force results of a few 3D Sod steps are bit-identical for other
+    leaf and group sizes."""
+    from sphcore.config import load_scene
+    from sphcore.problems import get_problem
+    from sphcore.scheme import get_scheme
+    import sphcore.simulation as simulation
+
+    default_tree = simulation.Tree
+    results = []
+    for leaf, group in ((8, 32), (3, 9), (16, 128)):
+        monkeypatch.setattr(simulation, "Tree", lambda *a, leaf=leaf, group=group: default_tree(
+            *a, leaf_size=leaf, group_size=group))
+        scene = load_scene(str(SOD_3D), ["InitialConditions:resolution=20"], scheme,
+                           scheme_lookup=get_scheme, problem_lookup=get_problem)
+        sim = simulation.Simulation(scene, tmp_path / f"{leaf}_{group}", overwrite=True, progress=False)
+        sim.initialise()
+        for _ in range(3):
+            sim.advance()
+        assert (sim.tree.leaf_size, sim.tree.group_size) == (leaf, group)
+        results.append({k: sim.particles[k].copy() for k in sim.particles.field_names()})
+    for other in results[1:]:
+        for k, v in results[0].items():
+            np.testing.assert_array_equal(other[k], v, err_msg=k)
