@@ -495,13 +495,15 @@ cdef int group_candidates(const TreeData* t, const double* lo, const double* hi,
     `symmetric`) in rows, in array order.
 
     On a periodic axis, dx = x_i - x_j over i in the group and j in the leaf lies in
-    [fl(lo - l.hi), fl(hi - l.lo)] (rounded subtraction is monotonic), so when that interval
-    lies within [-L/2, L/2], above L/2 or below -L/2, nearest_image leaves every such dx alone,
-    subtracts L from all or adds L to all: the leaf's shift is exact for every pair. Otherwise the
-    leaf is CAND_GENERIC. Returns -1 on allocation failure."""
+    [fl(lo - l.hi), fl(hi - l.lo)] (rounded subtraction is monotonic). When only one periodic
+    image of that interval can hold pairs closer than the reach r < L/2, that image's shift (0, -L
+    or +L) gives every pair that can be a neighbour exactly nearest_image's dx, and every other
+    pair a |dx| >= r, so no hit. Otherwise the leaf is CAND_GENERIC (per-pair nearest_image).
+    Returns -1 on allocation failure."""
     cdef int stack[128]
     cdef int top, ni, k, kind, n = 0, cap, pcap, m, j, padded
-    cdef double r, dlo, dhi, margin, Hj, s
+    cdef double r, dlo, dhi, margin, far, Hj, s
+    cdef int images
     cdef const TreeNode* node
     cdef double* test
     cdef double* p
@@ -539,16 +541,24 @@ cdef int group_candidates(const TreeData* t, const double* lo, const double* hi,
             test[(3 + k) * cap + n] = node.hi[k]
             test[(8 + k) * cap + n] = 0.0
             if t.periodic[k]:
+                # Which images can hold a pair within r (|dx| < r): raw dx in (-r, r), above
+                # L - r (image dx - L) or below r - L (dx + L); margins of far more than the
+                # rounding make each test err towards "can". One of them: that shift, exact for
+                # every pair that can be a neighbour (nearest_image gives the same dx); any other
+                # pair's |dx| comes out at least r, so it is no hit either way.
                 dlo = lo[k] - node.hi[k]
                 dhi = hi[k] - node.lo[k]
-                if dlo >= -t.half_box[k] and dhi <= t.half_box[k]:
+                margin = 1e-12 * t.box[k]
+                far = (t.box[k] - r) - margin
+                images = (dlo < r + margin and dhi > -r - margin) + (dhi > far) + (dlo < -far)
+                if images > 1 or r >= t.half_box[k] - margin:
+                    kind = CAND_GENERIC
                     continue
-                if dlo > t.half_box[k]:
+                if dhi > far:
                     s = -t.box[k]
-                elif dhi < -t.half_box[k]:
+                elif dlo < -far:
                     s = t.box[k]
                 else:
-                    kind = CAND_GENERIC
                     continue
                 if kind == CAND_PLAIN:
                     kind = CAND_SHIFTED
@@ -556,7 +566,6 @@ cdef int group_candidates(const TreeData* t, const double* lo, const double* hi,
                 # The image box, widened by far more than the rounding of fl(fl(x_i - x_j) + shift)
                 # against the exact x_i - (x_j - shift) (a few ulp of L): the box test stays a
                 # lower bound of every pair's |dx|.
-                margin = 1e-12 * t.box[k]
                 test[k * cap + n] = (node.lo[k] - s) - margin
                 test[(3 + k) * cap + n] = (node.hi[k] - s) + margin
         if kind == CAND_GENERIC:           # always passes the box test; sph_scan tests its pairs
