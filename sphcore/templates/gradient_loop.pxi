@@ -8,25 +8,67 @@
 # and `loops` of its Scheme descriptor lists "gradient".
 
 
+KEEP_DENSITY_LISTS = True     # the gradient loop reuses the density loop's gather lists
+
+
+cdef inline double min_image(double dx, double box, double half_box, int periodic) noexcept nogil:
+    """Minimum-image separation along one axis (the neighbour search's nearest_image)."""
+    if periodic:
+        if dx > half_box:
+            return dx - box
+        if dx < -half_box:
+            return dx + box
+    return dx
+
+
+cdef inline void gradient_pair(Ctx* x, int i, int j, double r2, const double* dx, double hinv,
+                               GradientAcc* acc) noexcept nogil:
+    cdef double r = sqrt(r2), wi, wi_du
+    kernel_deval(&x.k, r * hinv, &wi, &wi_du)
+    scheme_gradient_pair(x, i, j, r, dx, wi, wi_du, acc)
+
+
 cdef inline void gradient_particle(Ctx* x, const TreeData* t, int i, const Candidates* cand,
                                    Neighbours* nb) noexcept nogil:
     cdef GradientAcc acc       # on this thread's stack
-    cdef CoreFields* c = &x.c
     cdef int q
-    cdef double hinv = 1.0 / c.h[i], r, wi, wi_du
-    find_neighbours(t, c.x, c.h, x.k.gamma, i, support(x, i), False, cand, nb)
+    cdef double hinv = 1.0 / x.c.h[i]
+    find_neighbours(t, x.c.x, x.c.h, x.k.gamma, i, support(x, i), False, cand, nb)
     scheme_gradient_begin(x, i, &acc)
     for q in range(nb.n):
-        r = sqrt(nb.r2[q])
-        kernel_deval(&x.k, r * hinv, &wi, &wi_du)
-        scheme_gradient_pair(x, i, nb.j[q], r, &nb.dx[3 * q], wi, wi_du, &acc)
+        gradient_pair(x, i, nb.j[q], nb.r2[q], &nb.dx[3 * q], hinv, &acc)
+    scheme_end_gradient(x, i, &acc)
+
+
+cdef inline bint has_list(const Ctx* x, const DensityLists* lists, int i) noexcept nogil:
+    """Whether the density loop kept i's gather list for its current support."""
+    return lists != NULL and lists.H[i] == support(x, i)
+
+
+cdef inline void gradient_particle_from_list(Ctx* x, int i, const DensityLists* lists) noexcept nogil:
+    """The same sums over the pairs the density loop found (r^2 and dx recomputed with the same
+    rounded operations as the neighbour search)."""
+    cdef GradientAcc acc
+    cdef const CoreFields* c = &x.c
+    cdef const int* js = lists.arenas[lists.arena[i]].data + lists.offset[i]
+    cdef int q, j, k
+    cdef double dx[3]
+    cdef double r2, hinv = 1.0 / c.h[i]
+    scheme_gradient_begin(x, i, &acc)
+    for q in range(lists.count[i]):
+        j = js[q]
+        for k in range(3):
+            dx[k] = min_image(c.x[3 * i + k] - c.x[3 * j + k], c.box[k], c.half_box[k], c.periodic[k])
+        r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]
+        gradient_pair(x, i, j, r2, dx, hinv, &acc)
     scheme_end_gradient(x, i, &acc)
 
 
 cdef int gradient_pass(Ctx* x, const TreeData* t, const int* groups, int n_groups,
-                       const unsigned char* active) noexcept nogil:
+                       const unsigned char* active, const DensityLists* lists) noexcept nogil:
     cdef int gi, i
     cdef int failed[1]
+    cdef bint walked
     cdef const TreeNode* group
     cdef LoopBuffers* buf      # one per thread: assigned inside the parallel block, so private
     failed[0] = 0
@@ -38,12 +80,18 @@ cdef int gradient_pass(Ctx* x, const TreeData* t, const int* groups, int n_group
             if buf == NULL:
                 continue
             group = &t.nodes[t.groups[groups[gi]]]
-            if start_group(x, t, group, flagged_reach(x, group, active), False, buf) != 0:
-                failed[0] = 1
-                continue
+            walked = False
             for i in range(group.start, group.start + group.count):
                 if not active[i]:
                     continue
+                if has_list(x, lists, i):
+                    gradient_particle_from_list(x, i, lists)
+                    continue
+                if not walked:
+                    if start_group(x, t, group, flagged_reach(x, group, active), False, buf) != 0:
+                        failed[0] = 1
+                        break
+                    walked = True
                 gradient_particle(x, t, i, &buf.group, &buf.nb)
         loop_buffers_free(buf)
     return -failed[0]
@@ -58,11 +106,22 @@ def gradient(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
     cdef int[::1] act = active
     cdef int[::1] groups = active_groups(tree, active)
     cdef int k
+    cdef DensityLists* lists = &state.lists
     if groups.shape[0] == 0:
         return
+    # the density loop's lists hold while no position or smoothing length has changed since
+    if not (lists.valid and lists.n == x.c.n
+            and memcmp(lists.x_copy, x.c.x, 3 * x.c.n * sizeof(double)) == 0
+            and memcmp(lists.h_copy, x.c.h, x.c.n * sizeof(double)) == 0):
+        lists = NULL
     with nogil:
-        if gradient_pass(x, &tree.data, &groups[0], groups.shape[0], &fl[0]) != 0:
+        if gradient_pass(x, &tree.data, &groups[0], groups.shape[0], &fl[0], lists) != 0:
             with gil:
                 raise MemoryError("gradient loop: out of memory for neighbour candidates")
         for k in prange(act.shape[0], schedule="static"):
             scheme_prepare_force(x, act[k])
+
+
+def drop_density_lists(SchemeState state):
+    """Forget the density loop's gather lists: the next gradient loop searches the tree (tests)."""
+    state.lists.valid = 0

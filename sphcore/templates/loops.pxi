@@ -24,14 +24,16 @@
 # atomics, and results do not depend on the thread count); a pair function may read neighbour
 # fields only if no hook of the same pass writes them.
 
-from cython.parallel cimport parallel, prange
-from libc.math cimport fabs, log, sqrt, INFINITY
-from libc.stdlib cimport free, malloc
+from cython.parallel cimport parallel, prange, threadid
+from libc.math cimport fabs, log, sqrt, INFINITY, NAN
+from libc.stdlib cimport free, malloc, realloc
+from libc.string cimport memcmp, memcpy
 cimport numpy as cnp
 import numpy as np
 
 from sphcore.core_fields cimport CORE_ABI_VERSION, CoreFields, CoreParams, fill_core_fields
 from sphcore.core_fields import core_abi_version
+from sphcore.openmp import max_threads
 from sphcore.kernels cimport Kernel, KernelFunction, kernel_deval, pow_dim, dmax as fmax, dmin as fmin
 from sphcore.neighbours cimport (Candidates, Neighbours, Tree, TreeData, TreeNode, candidates_free,
                                  candidates_init, find_neighbours, group_candidates,
@@ -45,11 +47,126 @@ cdef extern from "float.h":
 cdef signed char MIN_NGB_BIN_UNSET = 57      # N_BINS + 1: no neighbour with a step
 
 
+# The gather lists of the last density call, kept for the gradient loop (which needs exactly those
+# pairs: same positions, same h) when the scheme has one (gradient_loop.pxi sets KEEP_DENSITY_LISTS).
+cdef bint KEEP_DENSITY_LISTS = False
+
+ctypedef struct ListArena:     # one thread's neighbour indices, list after list
+    int* data
+    long long size
+    long long capacity
+
+ctypedef struct DensityLists:
+    ListArena* arenas          # one per thread
+    int n_arenas
+    long long* offset          # per particle: its list's start in arenas[arena[i]]
+    int* count
+    int* arena
+    double* H                  # the support radius the list is for (NaN: no list)
+    double* x_copy             # positions and smoothing lengths when the density call ended
+    double* h_copy
+    int n
+    int valid                  # 1 after a density call; the copies tell whether x or h changed
+
+
+cdef void density_lists_free(DensityLists* d) noexcept nogil:
+    cdef int k
+    if d.arenas != NULL:
+        for k in range(d.n_arenas):
+            free(d.arenas[k].data)
+    free(d.arenas)
+    free(d.offset)
+    free(d.count)
+    free(d.arena)
+    free(d.H)
+    free(d.x_copy)
+    free(d.h_copy)
+    d.arenas = NULL
+    d.offset = NULL
+    d.count = NULL
+    d.arena = NULL
+    d.H = NULL
+    d.x_copy = NULL
+    d.h_copy = NULL
+    d.n_arenas = 0
+    d.n = 0
+    d.valid = 0
+
+
+cdef int density_lists_start(DensityLists* d, int n, int n_threads) noexcept nogil:
+    """Empty lists for n particles and n_threads threads. Returns -1 on allocation failure."""
+    cdef int k
+    if d.n != n or d.n_arenas < n_threads:
+        density_lists_free(d)
+        d.arenas = <ListArena*> malloc(n_threads * sizeof(ListArena))
+        d.offset = <long long*> malloc(n * sizeof(long long))
+        d.count = <int*> malloc(n * sizeof(int))
+        d.arena = <int*> malloc(n * sizeof(int))
+        d.H = <double*> malloc(n * sizeof(double))
+        d.x_copy = <double*> malloc(3 * n * sizeof(double))
+        d.h_copy = <double*> malloc(n * sizeof(double))
+        if d.arenas == NULL or d.offset == NULL or d.count == NULL or d.arena == NULL or \
+                d.H == NULL or d.x_copy == NULL or d.h_copy == NULL:
+            free(d.arenas)
+            d.arenas = NULL
+            density_lists_free(d)
+            return -1
+        for k in range(n_threads):
+            d.arenas[k].data = NULL
+            d.arenas[k].capacity = 0
+        d.n_arenas = n_threads
+        d.n = n
+    for k in range(d.n_arenas):
+        d.arenas[k].size = 0
+    for k in range(n):
+        d.H[k] = NAN
+    d.valid = 0
+    return 0
+
+
+cdef inline void density_lists_record(DensityLists* d, int tid, int i, double H,
+                                      const Neighbours* nb) noexcept nogil:
+    """Keep i's gather list (found for support H) in thread tid's arena (none if out of memory)."""
+    cdef ListArena* a = &d.arenas[tid]
+    cdef long long cap
+    cdef int* grown
+    d.H[i] = NAN
+    if a.size + nb.n > a.capacity:
+        cap = 2 * (a.size + nb.n) + 4096
+        grown = <int*> realloc(a.data, cap * sizeof(int))
+        if grown == NULL:
+            return
+        a.data = grown
+        a.capacity = cap
+    memcpy(a.data + a.size, nb.j, nb.n * sizeof(int))
+    d.offset[i] = a.size
+    d.count[i] = nb.n
+    d.arena[i] = tid
+    d.H[i] = H
+    a.size += nb.n
+
+
 cdef class SchemeState:
     """Compiled state of one scheme bound to one particle set: C views of its fields and params."""
     cdef Ctx x
+    cdef DensityLists lists
     cdef readonly object particles
     cdef readonly object kernel
+
+    def __cinit__(self):
+        self.lists.arenas = NULL
+        self.lists.offset = NULL
+        self.lists.count = NULL
+        self.lists.arena = NULL
+        self.lists.H = NULL
+        self.lists.x_copy = NULL
+        self.lists.h_copy = NULL
+        self.lists.n_arenas = 0
+        self.lists.n = 0
+        self.lists.valid = 0
+
+    def __dealloc__(self):
+        density_lists_free(&self.lists)
 
     def __init__(self, particles, KernelFunction kernel, dict core_params, dict scheme_params,
                  double gamma):
@@ -139,7 +256,8 @@ cdef inline double support(const Ctx* x, int i) noexcept nogil:
 # Density loop and smoothing-length iteration (kernels.md section 5)
 
 cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const Candidates* cand,
-                                        Neighbours* nb, double* left, double* right) noexcept nogil:
+                                        Neighbours* nb, DensityLists* lists, int tid, double* left,
+                                        double* right) noexcept nogil:
     """Density sums of i at its current h, then one Newton step. Returns 1 if accepted."""
     cdef CoreFields* c = &x.c
     cdef int d = c.dim, q, j
@@ -148,6 +266,8 @@ cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const 
     cdef double wc = 0.0, wc_dh = 0.0, rs = 0.0, rs_dh = 0.0, dwdh
     cdef DensityAcc acc
     find_neighbours(t, c.x, c.h, x.k.gamma, i, H, False, cand, nb)
+    if lists != NULL:
+        density_lists_record(lists, tid, i, H, nb)
     scheme_density_init(x, i, &acc)
     for q in range(nb.n):
         j = nb.j[q]
@@ -212,9 +332,11 @@ cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const 
 
 
 cdef int density_pass(Ctx* x, const TreeData* t, const int* groups, int n_groups,
-                      unsigned char* pending, double* left, double* right) noexcept nogil:
-    """One iteration over the pending particles of the given groups. Returns -1 on failure."""
-    cdef int gi, i
+                      unsigned char* pending, DensityLists* lists, double* left,
+                      double* right) noexcept nogil:
+    """One iteration over the pending particles of the given groups (keeping their gather lists
+    in `lists` unless NULL). Returns -1 on failure."""
+    cdef int gi, i, tid
     cdef int failed[1]
     cdef double reach
     cdef const TreeNode* group
@@ -224,6 +346,7 @@ cdef int density_pass(Ctx* x, const TreeData* t, const int* groups, int n_groups
         buf = loop_buffers_new()
         if buf == NULL:
             failed[0] = 1
+        tid = threadid()
         for gi in prange(n_groups, schedule="dynamic", chunksize=4):
             if buf == NULL:
                 continue
@@ -237,7 +360,7 @@ cdef int density_pass(Ctx* x, const TreeData* t, const int* groups, int n_groups
             for i in range(group.start, group.start + group.count):
                 if not pending[i]:
                     continue
-                if density_update_particle(x, t, i, &buf.group, &buf.nb, left, right):
+                if density_update_particle(x, t, i, &buf.group, &buf.nb, lists, tid, left, right):
                     pending[i] = 0
         loop_buffers_free(buf)
     return -failed[0]
@@ -257,13 +380,18 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
     cdef double[::1] left = left_arr, right = right_arr
     cdef int[::1] act = active
     cdef int[::1] leaves
+    cdef DensityLists* lists = NULL
     refit(state, tree)
+    if KEEP_DENSITY_LISTS:
+        lists = &state.lists
+        if density_lists_start(lists, n, max_threads()) != 0:
+            lists = NULL
     cdef int passes = 0
     todo = np.flatnonzero(pending_arr)
     while todo.size and passes < x.cp.max_iterations:
         leaves = active_groups(tree, todo)
         with nogil:
-            if density_pass(x, &tree.data, &leaves[0], leaves.shape[0], &pending[0],
+            if density_pass(x, &tree.data, &leaves[0], leaves.shape[0], &pending[0], lists,
                             &left[0], &right[0]) != 0:
                 with gil:
                     raise MemoryError("density loop: out of memory for neighbour candidates")
@@ -279,6 +407,10 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
     with nogil:
         for k in prange(n_act, schedule="static"):
             scheme_prepare_after_density(x, act[k])
+    if lists != NULL and n > 0:
+        memcpy(lists.x_copy, x.c.x, 3 * n * sizeof(double))
+        memcpy(lists.h_copy, x.c.h, n * sizeof(double))
+        lists.valid = 1
     return passes
 
 

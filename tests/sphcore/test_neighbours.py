@@ -113,3 +113,43 @@ def test_hydro_results_do_not_depend_on_the_tree(tmp_path, monkeypatch, scheme):
     for other in results[1:]:
         for k, v in results[0].items():
             np.testing.assert_array_equal(other[k], v, err_msg=k)
+
+
+@pytest.mark.parametrize("scheme", ["sphenix", "anarchy-pe"])
+def test_gradient_reuses_density_lists_only_while_valid(tmp_path, scheme):
+    """The gradient loop takes the density loop's gather lists where they hold (same positions and
+    h) and searches the tree for the other particles: the results are bit-identical either way."""
+    from sphcore.config import load_scene
+    from sphcore.problems import get_problem
+    from sphcore.scheme import get_scheme
+    from sphcore.simulation import Simulation
+
+    def run(name, prepare):
+        scene = load_scene(str(SOD_3D), ["InitialConditions:resolution=20"], scheme,
+                           scheme_lookup=get_scheme, problem_lookup=get_problem)
+        sim = Simulation(scene, tmp_path / name, overwrite=True, progress=False)
+        sim.initialise()
+        everyone = sim.all_active
+        sim.hydro.density(sim.tree, everyone)
+        prepare(sim)
+        sim.hydro.gradient(sim.tree, everyone)
+        return {k: sim.particles[k].copy() for k in sim.particles.field_names()}
+
+    def drop(sim):
+        sim.hydro._mod.drop_density_lists(sim.hydro._state)
+
+    def half(sim):
+        sim.hydro.density(sim.tree, np.arange(0, sim.particles.n, 2, dtype=np.int32))
+
+    def moved(sim):
+        sim.particles.x[10, 0] = (sim.particles.x[10, 0] + 0.01) % sim.particles.box_size[0]
+
+    cases = {  # (lists where they hold, tree search everywhere)
+        "all lists": (lambda sim: None, drop),
+        "lists for half": (half, lambda sim: (half(sim), drop(sim))),
+        "positions changed since": (moved, lambda sim: (moved(sim), drop(sim))),
+    }
+    for name, (with_lists, searched) in cases.items():
+        a, b = run(name + " a", with_lists), run(name + " b", searched)
+        for k, v in a.items():
+            np.testing.assert_array_equal(v, b[k], err_msg=f"{name}: {k}")
