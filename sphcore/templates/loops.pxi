@@ -24,17 +24,20 @@
 # atomics, and results do not depend on the thread count); a pair function may read neighbour
 # fields only if no hook of the same pass writes them.
 
-from cython.parallel cimport parallel, prange
-from libc.math cimport fabs, log, sqrt, INFINITY
-from libc.stdlib cimport free, malloc
+from cython.parallel cimport parallel, prange, threadid
+from libc.math cimport fabs, log, sqrt, INFINITY, NAN
+from libc.stdlib cimport free, malloc, realloc
+from libc.string cimport memcmp, memcpy
 cimport numpy as cnp
 import numpy as np
 
 from sphcore.core_fields cimport CORE_ABI_VERSION, CoreFields, CoreParams, fill_core_fields
 from sphcore.core_fields import core_abi_version
+from sphcore.openmp import max_threads
 from sphcore.kernels cimport Kernel, KernelFunction, kernel_deval, pow_dim, dmax as fmax, dmin as fmin
-from sphcore.neighbours cimport (IntBuffer, Tree, TreeData, TreeNode, buffer_free, buffer_init,
-                                 collect_candidates, nearest_image, point_box_distance2)
+from sphcore.neighbours cimport (Candidates, Neighbours, Tree, TreeData, TreeNode, candidates_free,
+                                 candidates_init, find_neighbours, group_candidates,
+                                 neighbours_free, neighbours_init, neighbours_reserve)
 
 cnp.import_array()
 
@@ -44,11 +47,126 @@ cdef extern from "float.h":
 cdef signed char MIN_NGB_BIN_UNSET = 57      # N_BINS + 1: no neighbour with a step
 
 
+# The gather lists of the last density call, kept for the gradient loop (which needs exactly those
+# pairs: same positions, same h) when the scheme has one (gradient_loop.pxi sets KEEP_DENSITY_LISTS).
+cdef bint KEEP_DENSITY_LISTS = False
+
+ctypedef struct ListArena:     # one thread's neighbour indices, list after list
+    int* data
+    long long size
+    long long capacity
+
+ctypedef struct DensityLists:
+    ListArena* arenas          # one per thread
+    int n_arenas
+    long long* offset          # per particle: its list's start in arenas[arena[i]]
+    int* count
+    int* arena
+    double* H                  # the support radius the list is for (NaN: no list)
+    double* x_copy             # positions and smoothing lengths when the density call ended
+    double* h_copy
+    int n
+    int valid                  # 1 after a density call; the copies tell whether x or h changed
+
+
+cdef void density_lists_free(DensityLists* d) noexcept nogil:
+    cdef int k
+    if d.arenas != NULL:
+        for k in range(d.n_arenas):
+            free(d.arenas[k].data)
+    free(d.arenas)
+    free(d.offset)
+    free(d.count)
+    free(d.arena)
+    free(d.H)
+    free(d.x_copy)
+    free(d.h_copy)
+    d.arenas = NULL
+    d.offset = NULL
+    d.count = NULL
+    d.arena = NULL
+    d.H = NULL
+    d.x_copy = NULL
+    d.h_copy = NULL
+    d.n_arenas = 0
+    d.n = 0
+    d.valid = 0
+
+
+cdef int density_lists_start(DensityLists* d, int n, int n_threads) noexcept nogil:
+    """Empty lists for n particles and n_threads threads. Returns -1 on allocation failure."""
+    cdef int k
+    if d.n != n or d.n_arenas < n_threads:
+        density_lists_free(d)
+        d.arenas = <ListArena*> malloc(n_threads * sizeof(ListArena))
+        d.offset = <long long*> malloc(n * sizeof(long long))
+        d.count = <int*> malloc(n * sizeof(int))
+        d.arena = <int*> malloc(n * sizeof(int))
+        d.H = <double*> malloc(n * sizeof(double))
+        d.x_copy = <double*> malloc(3 * n * sizeof(double))
+        d.h_copy = <double*> malloc(n * sizeof(double))
+        if d.arenas == NULL or d.offset == NULL or d.count == NULL or d.arena == NULL or \
+                d.H == NULL or d.x_copy == NULL or d.h_copy == NULL:
+            free(d.arenas)
+            d.arenas = NULL
+            density_lists_free(d)
+            return -1
+        for k in range(n_threads):
+            d.arenas[k].data = NULL
+            d.arenas[k].capacity = 0
+        d.n_arenas = n_threads
+        d.n = n
+    for k in range(d.n_arenas):
+        d.arenas[k].size = 0
+    for k in range(n):
+        d.H[k] = NAN
+    d.valid = 0
+    return 0
+
+
+cdef inline void density_lists_record(DensityLists* d, int tid, int i, double H,
+                                      const Neighbours* nb) noexcept nogil:
+    """Keep i's gather list (found for support H) in thread tid's arena (none if out of memory)."""
+    cdef ListArena* a = &d.arenas[tid]
+    cdef long long cap
+    cdef int* grown
+    d.H[i] = NAN
+    if a.size + nb.n > a.capacity:
+        cap = 2 * (a.size + nb.n) + 4096
+        grown = <int*> realloc(a.data, cap * sizeof(int))
+        if grown == NULL:
+            return
+        a.data = grown
+        a.capacity = cap
+    memcpy(a.data + a.size, nb.j, nb.n * sizeof(int))
+    d.offset[i] = a.size
+    d.count[i] = nb.n
+    d.arena[i] = tid
+    d.H[i] = H
+    a.size += nb.n
+
+
 cdef class SchemeState:
     """Compiled state of one scheme bound to one particle set: C views of its fields and params."""
     cdef Ctx x
+    cdef DensityLists lists
     cdef readonly object particles
     cdef readonly object kernel
+
+    def __cinit__(self):
+        self.lists.arenas = NULL
+        self.lists.offset = NULL
+        self.lists.count = NULL
+        self.lists.arena = NULL
+        self.lists.H = NULL
+        self.lists.x_copy = NULL
+        self.lists.h_copy = NULL
+        self.lists.n_arenas = 0
+        self.lists.n = 0
+        self.lists.valid = 0
+
+    def __dealloc__(self):
+        density_lists_free(&self.lists)
 
     def __init__(self, particles, KernelFunction kernel, dict core_params, dict scheme_params,
                  double gamma):
@@ -76,14 +194,49 @@ cdef class SchemeState:
         self.x.cp.time_base = time_base
 
 
-cdef inline double pair_separation(const CoreFields* c, int i, int j, double* dx) noexcept nogil:
-    """dx = x_i - x_j (minimum image); returns r^2."""
-    cdef double r2 = 0.0
-    cdef int k
-    for k in range(3):
-        dx[k] = nearest_image(c.x[3 * i + k] - c.x[3 * j + k], c.box[k], c.half_box[k], c.periodic[k])
-        r2 += dx[k] * dx[k]
-    return r2
+ctypedef struct LoopBuffers:
+    Candidates group     # the current group's candidate leaves (and their particles' rows)
+    Neighbours nb        # the current particle's neighbours
+
+
+cdef inline LoopBuffers* loop_buffers_new() noexcept nogil:
+    """A thread's candidate and neighbour buffers, or NULL when out of memory."""
+    cdef LoopBuffers* b = <LoopBuffers*> malloc(sizeof(LoopBuffers))
+    if b == NULL:
+        return NULL
+    if candidates_init(&b.group, 256) != 0:
+        free(b)
+        return NULL
+    if neighbours_init(&b.nb, 1024) != 0:
+        candidates_free(&b.group)
+        free(b)
+        return NULL
+    return b
+
+
+cdef inline void loop_buffers_free(LoopBuffers* b) noexcept nogil:
+    if b != NULL:
+        candidates_free(&b.group)
+        neighbours_free(&b.nb)
+        free(b)
+
+
+cdef inline double flagged_reach(const Ctx* x, const TreeNode* node, const unsigned char* flags) noexcept nogil:
+    """Largest support radius of the node's flagged particles (0 if none)."""
+    cdef double reach = 0.0
+    cdef int i
+    for i in range(node.start, node.start + node.count):
+        if flags[i]:
+            reach = fmax(reach, support(x, i))
+    return reach
+
+
+cdef inline int start_group(const Ctx* x, const TreeData* t, const TreeNode* group, double reach,
+                            bint symmetric, LoopBuffers* b) noexcept nogil:
+    """The candidates of a group whose flagged particles reach `reach`. Returns -1 on failure."""
+    if group_candidates(t, group.lo, group.hi, reach, symmetric, x.c.x, x.c.h, x.k.gamma, &b.group) != 0:
+        return -1
+    return neighbours_reserve(&b.nb, b.group.n_particles)
 
 
 cdef inline double particle_dt(const Ctx* x, int i) noexcept nogil:
@@ -102,36 +255,31 @@ cdef inline double support(const Ctx* x, int i) noexcept nogil:
 # ------------------------------------------------------------------------------------------------
 # Density loop and smoothing-length iteration (kernels.md section 5)
 
-cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const IntBuffer* cand,
-                                        double* left, double* right) noexcept nogil:
+cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const Candidates* cand,
+                                        Neighbours* nb, DensityLists* lists, int tid, double* left,
+                                        double* right) noexcept nogil:
     """Density sums of i at its current h, then one Newton step. Returns 1 if accepted."""
     cdef CoreFields* c = &x.c
-    cdef int d = c.dim, cl, j
-    cdef const TreeNode* other
+    cdef int d = c.dim, q, j
     cdef double h_old = c.h[i], hinv = 1.0 / h_old, H = x.k.gamma * h_old
-    cdef double H2 = H * H, r2, r, ui, wi, wi_du, dx[3]
+    cdef double r, ui, wi, wi_du
     cdef double wc = 0.0, wc_dh = 0.0, rs = 0.0, rs_dh = 0.0, dwdh
     cdef DensityAcc acc
+    find_neighbours(t, c.x, c.h, x.k.gamma, i, H, False, cand, nb)
+    if lists != NULL:
+        density_lists_record(lists, tid, i, H, nb)
     scheme_density_init(x, i, &acc)
-    for cl in range(cand.size):
-        other = &t.nodes[cand.data[cl]]
-        if point_box_distance2(t, &c.x[3 * i], other) >= H2:
-            continue
-        for j in range(other.start, other.start + other.count):
-            if j == i:
-                continue
-            r2 = pair_separation(c, i, j, dx)
-            if r2 >= H2:
-                continue
-            r = sqrt(r2)
-            ui = r * hinv
-            kernel_deval(&x.k, ui, &wi, &wi_du)
-            dwdh = d * wi + ui * wi_du
-            wc += wi
-            wc_dh -= dwdh
-            rs += c.m[j] * wi
-            rs_dh -= c.m[j] * dwdh
-            scheme_density_pair(x, i, j, r, dx, wi, wi_du, &acc)
+    for q in range(nb.n):
+        j = nb.j[q]
+        r = sqrt(nb.r2[q])
+        ui = r * hinv
+        kernel_deval(&x.k, ui, &wi, &wi_du)
+        dwdh = d * wi + ui * wi_du
+        wc += wi
+        wc_dh -= dwdh
+        rs += c.m[j] * wi
+        rs_dh -= c.m[j] * dwdh
+        scheme_density_pair(x, i, j, r, &nb.dx[3 * q], wi, wi_du, &acc)
 
     cdef bint no_ngb = wc < 1e-5 * x.k.w_root
     cdef double h_new, f, fp, hd_inv, h
@@ -183,38 +331,38 @@ cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const 
     return 1
 
 
-cdef int density_pass(Ctx* x, const TreeData* t, const int* leaves, int n_leaves,
-                      unsigned char* pending, double* left, double* right) noexcept nogil:
-    """One iteration over the pending particles of the given leaves. Returns -1 on failure."""
-    cdef int li, i
+cdef int density_pass(Ctx* x, const TreeData* t, const int* groups, int n_groups,
+                      unsigned char* pending, DensityLists* lists, double* left,
+                      double* right) noexcept nogil:
+    """One iteration over the pending particles of the given groups (keeping their gather lists
+    in `lists` unless NULL). Returns -1 on failure."""
+    cdef int gi, i, tid
     cdef int failed[1]
     cdef double reach
-    cdef const TreeNode* leaf
-    cdef IntBuffer* cand       # one per thread: assigned inside the parallel block, so private
+    cdef const TreeNode* group
+    cdef LoopBuffers* buf      # one per thread: assigned inside the parallel block, so private
     failed[0] = 0
     with parallel():
-        cand = <IntBuffer*> malloc(sizeof(IntBuffer))
-        if cand == NULL or buffer_init(cand, 1024) != 0:
+        buf = loop_buffers_new()
+        if buf == NULL:
             failed[0] = 1
-        for li in prange(n_leaves, schedule="dynamic", chunksize=4):
-            if cand == NULL:
+        tid = threadid()
+        for gi in prange(n_groups, schedule="dynamic", chunksize=4):
+            if buf == NULL:
                 continue
-            leaf = &t.nodes[t.groups[leaves[li]]]
-            reach = 0.0
-            for i in range(leaf.start, leaf.start + leaf.count):
-                if pending[i]:
-                    reach = fmax(reach, support(x, i))
+            group = &t.nodes[t.groups[groups[gi]]]
+            reach = flagged_reach(x, group, pending)
             if reach == 0.0:
                 continue
-            if collect_candidates(t, leaf.lo, leaf.hi, reach, False, cand) != 0:
+            if start_group(x, t, group, reach, False, buf) != 0:
                 failed[0] = 1
                 continue
-            for i in range(leaf.start, leaf.start + leaf.count):
-                if pending[i] and density_update_particle(x, t, i, cand, left, right):
+            for i in range(group.start, group.start + group.count):
+                if not pending[i]:
+                    continue
+                if density_update_particle(x, t, i, &buf.group, &buf.nb, lists, tid, left, right):
                     pending[i] = 0
-        if cand != NULL:
-            buffer_free(cand)
-            free(cand)
+        loop_buffers_free(buf)
     return -failed[0]
 
 
@@ -234,7 +382,12 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, h_see
     cdef double[::1] left = left_arr, right = right_arr
     cdef int[::1] act = active
     cdef int[::1] leaves
+    cdef DensityLists* lists = NULL
     refit(state, tree)
+    if KEEP_DENSITY_LISTS:
+        lists = &state.lists
+        if density_lists_start(lists, n, max_threads()) != 0:
+            lists = NULL
     cdef int passes = 0
     todo = np.flatnonzero(pending_arr)
     h_arr = state.particles.h
@@ -243,7 +396,7 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, h_see
     while todo.size and passes < x.cp.max_iterations:
         leaves = active_groups(tree, todo)
         with nogil:
-            if density_pass(x, &tree.data, &leaves[0], leaves.shape[0], &pending[0],
+            if density_pass(x, &tree.data, &leaves[0], leaves.shape[0], &pending[0], lists,
                             &left[0], &right[0]) != 0:
                 with gil:
                     raise MemoryError("density loop: out of memory for neighbour candidates")
@@ -261,69 +414,57 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, h_see
     with nogil:
         for k in prange(n_act, schedule="static"):
             scheme_prepare_after_density(x, act[k])
+    if lists != NULL and n > 0:
+        memcpy(lists.x_copy, x.c.x, 3 * n * sizeof(double))
+        memcpy(lists.h_copy, x.c.h, n * sizeof(double))
+        lists.valid = 1
     return passes
 
 
 # ------------------------------------------------------------------------------------------------
 # Force loop: neighbours with r < max(H_i, H_j), accumulating into active i only
 
-cdef inline void force_particle(Ctx* x, const TreeData* t, int i, const IntBuffer* cand) noexcept nogil:
+cdef inline void force_particle(Ctx* x, const TreeData* t, int i, const Candidates* cand,
+                                Neighbours* nb) noexcept nogil:
     """Force sums of active i over every j with r < max(H_i, H_j)."""
     cdef ForceAcc acc          # on this thread's stack
-    cdef int cl, j
-    cdef double r2, Hj, reach_i, dx[3]
-    cdef double Hi = support(x, i)
-    cdef const TreeNode* other
+    cdef int q, j
     cdef signed char min_bin = MIN_NGB_BIN_UNSET, b
+    find_neighbours(t, x.c.x, x.c.h, x.k.gamma, i, support(x, i), True, cand, nb)
     scheme_force_begin(x, i, &acc)
-    for cl in range(cand.size):
-        other = &t.nodes[cand.data[cl]]
-        reach_i = fmax(Hi, other.hmax)
-        if point_box_distance2(t, &x.c.x[3 * i], other) >= reach_i * reach_i:
-            continue
-        for j in range(other.start, other.start + other.count):
-            if j == i:
-                continue
-            r2 = pair_separation(&x.c, i, j, dx)
-            Hj = support(x, j)
-            if r2 < Hi * Hi or r2 < Hj * Hj:
-                scheme_force_pair(x, i, j, sqrt(r2), dx, &acc)
-                b = x.c.time_bin[j]
-                if 0 < b < min_bin:
-                    min_bin = b
+    for q in range(nb.n):
+        j = nb.j[q]
+        scheme_force_pair(x, i, j, sqrt(nb.r2[q]), &nb.dx[3 * q], &acc)
+        b = x.c.time_bin[j]
+        if 0 < b < min_bin:
+            min_bin = b
     scheme_end_force(x, i, &acc)
     x.c.min_ngb_bin[i] = min_bin
 
 
-cdef int force_pass(Ctx* x, const TreeData* t, const int* leaves, int n_leaves,
+cdef int force_pass(Ctx* x, const TreeData* t, const int* groups, int n_groups,
                     const unsigned char* active) noexcept nogil:
-    cdef int li, i
+    cdef int gi, i
     cdef int failed[1]
-    cdef double reach
-    cdef const TreeNode* leaf
-    cdef IntBuffer* cand       # one per thread: assigned inside the parallel block, so private
+    cdef const TreeNode* group
+    cdef LoopBuffers* buf      # one per thread: assigned inside the parallel block, so private
     failed[0] = 0
     with parallel():
-        cand = <IntBuffer*> malloc(sizeof(IntBuffer))
-        if cand == NULL or buffer_init(cand, 1024) != 0:
+        buf = loop_buffers_new()
+        if buf == NULL:
             failed[0] = 1
-        for li in prange(n_leaves, schedule="dynamic", chunksize=4):
-            if cand == NULL:
+        for gi in prange(n_groups, schedule="dynamic", chunksize=4):
+            if buf == NULL:
                 continue
-            leaf = &t.nodes[t.groups[leaves[li]]]
-            reach = 0.0
-            for i in range(leaf.start, leaf.start + leaf.count):
-                if active[i]:
-                    reach = fmax(reach, support(x, i))
-            if collect_candidates(t, leaf.lo, leaf.hi, reach, True, cand) != 0:
+            group = &t.nodes[t.groups[groups[gi]]]
+            if start_group(x, t, group, flagged_reach(x, group, active), True, buf) != 0:
                 failed[0] = 1
                 continue
-            for i in range(leaf.start, leaf.start + leaf.count):
-                if active[i]:
-                    force_particle(x, t, i, cand)
-        if cand != NULL:
-            buffer_free(cand)
-            free(cand)
+            for i in range(group.start, group.start + group.count):
+                if not active[i]:
+                    continue
+                force_particle(x, t, i, &buf.group, &buf.nb)
+        loop_buffers_free(buf)
     return -failed[0]
 
 
