@@ -68,7 +68,7 @@ class Halo:
     and who sent what to whom."""
 
     def __init__(self, merged, keys, local, merged_of_own, halo_idx, exports, sources, halo_active,
-                 own_active):
+                 own_active, reach, box_reach):
         self.merged = merged            # ParticleSet of the working set, (key, id) order
         self.keys = keys                # their Morton keys
         self.local = local              # own particles in the working set (own indices)
@@ -78,6 +78,8 @@ class Halo:
         self.sources = sources          # per rank: slice of the receive order it sent
         self.halo_active = halo_active  # received particles that are active this step
         self.own_active = own_active    # own particles that are active this step
+        self.reach = reach              # margin x H of each own particle when the halo was chosen
+        self.box_reach = box_reach      # per active particle: the reach of its box in the summary
 
 
 class MPIDomain:
@@ -259,7 +261,7 @@ class MPIDomain:
         margin = self.halo_margin
         while True:
             halo = self._exchange_halo(sim, active, margin)
-            if self._run_stages(sim, halo, active, stages, margin):
+            if self._run_stages(sim, halo, active, stages):
                 break
             margin *= 2.0
             self._timers["halo_retries"] += 1
@@ -302,9 +304,10 @@ class MPIDomain:
         merged_of_own[local] = inv[:n_local]
         exports = [idx[dest == r] for r in range(self.size)]        # each in increasing index order
         return Halo(merged, keys[perm], local, merged_of_own, inv[n_local:], exports, sources,
-                    came["active"].astype(bool), is_active.astype(bool))
+                    came["active"].astype(bool), is_active.astype(bool), reach,
+                    np.repeat(R, BOX_CHUNK)[:len(active)])
 
-    def _run_stages(self, sim, halo, active, stages, margin) -> bool:
+    def _run_stages(self, sim, halo, active, stages) -> bool:
         """The stages on the merged set; False (on every rank) if a halo did not cover an h iteration."""
         m = halo.merged
         gamma = sim.kernel.gamma
@@ -312,16 +315,13 @@ class MPIDomain:
         if act.size:          # a rank without active particles still joins every exchange
             hydro = sim.scheme.bind(m, sim.kernel, sim.core_params, sim.hydro.params, sim.gamma)
             tree = Tree(m.x, gamma * m.h, halo.keys, m.box_size, m.periodic)
-        own_H = gamma * sim.particles.h[active]
-        _, _, box_reach = self._boxes(sim.particles.x[active], margin * own_H)
-        reach_of_active = np.repeat(box_reach, BOX_CHUNK)[:len(active)]
         for k, stage in enumerate(stages):
             if stage == "density":
                 h_seen = np.zeros(m.n)
                 if act.size:
                     sim.run_stage(hydro, tree, act, stage, h_seen)
-                gathered = np.all(gamma * h_seen[act] <= reach_of_active)    # every iteration's sums
-                exported = np.all(gamma * m.h[act] <= margin * own_H)        # symmetric halo of others
+                gathered = np.all(gamma * h_seen[act] <= halo.box_reach)    # every iteration's sums
+                exported = np.all(gamma * m.h[act] <= halo.reach[active])   # symmetric halo of others
                 if not self.min(bool(gathered and exported)):
                     return False
             elif act.size:

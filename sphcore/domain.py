@@ -8,6 +8,7 @@ methods, so neither the integrator nor any scheme plugin knows whether it runs u
 """
 from __future__ import annotations
 
+import contextlib
 import time as wallclock
 
 import numpy as np
@@ -92,17 +93,11 @@ def distance2(particles, centre) -> np.ndarray:
     return np.einsum("ij,ij->i", d, d)
 
 
+@contextlib.contextmanager
 def timed(timers: dict, key: str):
-    """Context manager adding the wall time of its block to timers[key]."""
-    return _Timed(timers, key)
-
-
-class _Timed:
-    def __init__(self, timers, key):
-        self.timers, self.key = timers, key
-
-    def __enter__(self):
-        self.t0 = wallclock.perf_counter()
-
-    def __exit__(self, *exc):
-        self.timers[self.key] = self.timers.get(self.key, 0.0) + wallclock.perf_counter() - self.t0
+    """Add the wall time of the `with` block to timers[key]."""
+    t0 = wallclock.perf_counter()
+    try:
+        yield
+    finally:
+        timers[key] = timers.get(key, 0.0) + wallclock.perf_counter() - t0

@@ -136,6 +136,7 @@ cdef extern from *:
     """
     void sph_box_distance2(int n, const double* box, int stride, double x0, double x1, double x2,
                            double* out) noexcept nogil
+    double sph_nearest_image(double dx, double box, double half_box, int periodic) noexcept nogil
     int sph_scan(int n_passing, const int* passing, const int* info, int cap, const double* shift,
                  const double* p, int pcap, const double* H2j, const double* x, double H2, int i,
                  const double* box, const double* half_box, const int* periodic, int* oj,
@@ -414,16 +415,6 @@ cdef void _group_pairs(const TreeData* t, int li, double[:, ::1] x, double[::1] 
     candidates_free(&cand)
 
 
-cdef inline double _nearest_image(double dx, double box, double half_box, int periodic) noexcept nogil:
-    """Minimum-image separation along one axis (positions lie in [0, box) on periodic axes)."""
-    if periodic:
-        if dx > half_box:
-            return dx - box
-        if dx < -half_box:
-            return dx + box
-    return dx
-
-
 def limiter_marks(Tree tree, double[:, ::1] x, signed char[::1] bins, double[:, ::1] marker_x,
                   double[::1] marker_H, signed char[::1] marker_bins, int max_delta=2):
     """Time-step limiter wake-up marks (time_integration.md section 4.1).
@@ -465,7 +456,7 @@ def limiter_marks(Tree tree, double[:, ::1] x, signed char[::1] bins, double[:, 
                         continue
                     r2 = 0.0
                     for k in range(3):
-                        dx = _nearest_image(marker_x[kk, k] - x[j, k], t.box[k], t.half_box[k], t.periodic[k])
+                        dx = sph_nearest_image(marker_x[kk, k] - x[j, k], t.box[k], t.half_box[k], t.periodic[k])
                         r2 = r2 + dx * dx
                     if r2 < H * H and b < marks[j]:
                         marks[j] = b
