@@ -57,6 +57,14 @@ class SerialDomain:
         p.reorder(perm)
         sim.tree = Tree(p.x, sim.kernel.gamma * p.h, sim.tree_keys, p.box_size, p.periodic)
 
+    def drift(self, sim, dt: float) -> None:
+        """Drift every particle by dt [internal time]."""
+        sim.hydro.drift(dt)
+
+    def touch(self, idx) -> None:
+        """Particles idx changed outside the hydro loops (under MPI their copies on other ranks
+        are refreshed before the next loops); nothing to do in one process."""
+
     def loops(self, sim, active, stages) -> None:
         """Run the hydro stages (names from STAGES) for the active particles."""
         for stage in stages:
@@ -66,8 +74,8 @@ class SerialDomain:
         """Time-step limiter marks of every particle from the markers (indices) starting a step."""
         p = sim.particles
         H = sim.kernel.gamma * p.h
-        return limiter_marks(sim.tree, p.x, p.time_bin, np.ascontiguousarray(p.x[markers]),
-                             np.ascontiguousarray(H[markers]), np.ascontiguousarray(p.time_bin[markers]))
+        sim.tree.refit(p.x, H)
+        return limiter_marks(sim.tree, p.x, H, p.time_bin, markers, p.time_bin[markers])
 
     def nearest_ids(self, particles, centre, count: int) -> np.ndarray:
         """Ids of the `count` particles nearest to `centre` (minimum image; ties in curve order)."""

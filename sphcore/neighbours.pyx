@@ -175,18 +175,48 @@ def morton_frame(double[:, ::1] x, box_size, periodic, int dim):
     return lo, span
 
 
+cdef inline unsigned long long spread_bits(unsigned long long v, int dim) noexcept nogil:
+    """Bit b of v (b < MORTON_BITS) moved to bit dim * b."""
+    if dim == 3:
+        v = (v | (v << 32)) & 0x1f00000000ffffULL
+        v = (v | (v << 16)) & 0x1f0000ff0000ffULL
+        v = (v | (v << 8)) & 0x100f00f00f00f00fULL
+        v = (v | (v << 4)) & 0x10c30c30c30c30c3ULL
+        v = (v | (v << 2)) & 0x1249249249249249ULL
+    elif dim == 2:
+        v = (v | (v << 16)) & 0x0000ffff0000ffffULL
+        v = (v | (v << 8)) & 0x00ff00ff00ff00ffULL
+        v = (v | (v << 4)) & 0x0f0f0f0f0f0f0f0fULL
+        v = (v | (v << 2)) & 0x3333333333333333ULL
+        v = (v | (v << 1)) & 0x5555555555555555ULL
+    return v
+
+
 def morton_keys(double[:, ::1] x, lo, span, int dim):
-    """Morton (Z-order) keys, MORTON_BITS bits per axis, of positions in the frame (lo, span)."""
-    xa = np.asarray(x)
-    cells = 1 << MORTON_BITS
-    keys = np.zeros(len(xa), dtype=np.uint64)
+    """Morton (Z-order) keys, MORTON_BITS bits per axis, of positions in the frame (lo, span):
+    cell c_k = clip(int((x_k - lo_k) / span_k * 2^MORTON_BITS), 0, 2^MORTON_BITS - 1) on each
+    axis, bit b of c_k going to bit dim * b + k of the key."""
+    cdef Py_ssize_t n = x.shape[0], i
+    cdef int k
+    cdef double flo[3]
+    cdef double fspan[3]
+    cdef double cells = <double> (1 << MORTON_BITS)
+    cdef long long c, c_max = (1 << MORTON_BITS) - 1
+    cdef unsigned long long key
+    keys_arr = np.zeros(n, dtype=np.uint64)
+    cdef unsigned long long[::1] keys = keys_arr
     for k in range(dim):
-        c = np.clip(((xa[:, k] - lo[k]) / span[k] * cells).astype(np.int64), 0, cells - 1).astype(np.uint64)
-        part = np.zeros_like(keys)
-        for b in range(MORTON_BITS):
-            part |= ((c >> np.uint64(b)) & np.uint64(1)) << np.uint64(dim * b + k)
-        keys |= part
-    return keys
+        flo[k] = lo[k]
+        fspan[k] = span[k]
+    with nogil:
+        for i in prange(n, schedule="static"):
+            key = 0
+            for k in range(dim):
+                c = <long long> ((x[i, k] - flo[k]) / fspan[k] * cells)
+                c = 0 if c < 0 else (c_max if c > c_max else c)
+                key = key | (spread_bits(<unsigned long long> c, dim) << k)
+            keys[i] = key
+    return keys_arr
 
 
 def curve_order(keys, ids):
@@ -415,51 +445,84 @@ cdef void _group_pairs(const TreeData* t, int li, double[:, ::1] x, double[::1] 
     candidates_free(&cand)
 
 
-def limiter_marks(Tree tree, double[:, ::1] x, signed char[::1] bins, double[:, ::1] marker_x,
-                  double[::1] marker_H, signed char[::1] marker_bins, int max_delta=2):
+def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] bins, markers,
+                  marker_bins, int max_delta=2, target_start=None, target_stop=None):
     """Time-step limiter wake-up marks (time_integration.md section 4.1).
 
-    Each marker i (a particle beginning a step now, with its new bin; it may live in another
-    process) marks every tree particle j with r_ij < H_i and bins[j] > bin_i + max_delta with
-    min(bin_i). A marker never marks itself (its own bin fails the test), so markers may be tree
-    particles. Returns an int8 array over the tree particles: the smallest marking bin, or 127
-    where unmarked. Serial; its cost is proportional to the number of markers.
+    Each marker i (a tree particle beginning a step now, given by its index, with its new bin in
+    marker_bins) marks every tree particle j with r_ij < H_i and bins[j] > bin_i + max_delta with
+    min(bin_i). A marker never marks itself (its own bin fails the test). Returns an int8 array
+    over the tree particles: the smallest marking bin, or 127 where unmarked. Only tree particles
+    target_start..target_stop-1 (default: all) are marked, and the walks skip nodes outside them.
+    The markers of one query group share one walk (the box of their positions, their largest H).
+    The tree must be refitted to (x, H). Serial; its cost follows the number of markers.
     """
-    cdef int n = tree.data.n
-    marks_arr = np.full(n, 127, dtype=np.int8)
-    cdef signed char[::1] marks = marks_arr
     cdef const TreeData* t = &tree.data
+    cdef int n = t.n
+    cdef int t0 = 0 if target_start is None else target_start
+    cdef int t1 = n if target_stop is None else target_stop
+    marks_arr = np.full(n, 127, dtype=np.int8)
+    m_arr = np.asarray(markers, dtype=np.int64)
+    if m_arr.size == 0 or n == 0:
+        return marks_arr
+    if m_arr.min() < 0 or m_arr.max() >= n or x.shape[0] != n or H.shape[0] != n:
+        raise ValueError("limiter_marks: markers, x and H must index the tree's particles")
+    order = np.argsort(m_arr, kind="stable")
+    cdef long long[::1] mk = np.ascontiguousarray(m_arr[order])
+    cdef signed char[::1] mb = np.ascontiguousarray(np.asarray(marker_bins, dtype=np.int8)[order])
+    cdef signed char[::1] marks = marks_arr
     cdef const TreeNode* node
     cdef int stack[256]
-    cdef int kk, j, k, b, top
-    cdef double dx, r2, H
-    if marker_x.shape[0] == 0 or n == 0:
-        return marks_arr
+    cdef int n_m = mk.shape[0], a = 0, e, q, i, j, k, b, b_min, top
+    cdef double dx, r2, Hg
+    cdef double lo[3]
+    cdef double hi[3]
     with nogil:
-        for kk in range(marker_x.shape[0]):
-            H = marker_H[kk]
-            b = marker_bins[kk]
+        while a < n_m:
+            e = a + 1            # markers a..e-1 share a query group
+            while e < n_m and t.group_of[mk[e]] == t.group_of[mk[a]]:
+                e += 1
+            Hg = 0.0
+            b_min = 127
+            for k in range(3):
+                lo[k] = x[mk[a], k]
+                hi[k] = x[mk[a], k]
+            for q in range(a, e):
+                i = mk[q]
+                Hg = fmax(Hg, H[i])
+                b_min = min(b_min, <int> mb[q])
+                for k in range(3):
+                    lo[k] = fmin(lo[k], x[i, k])
+                    hi[k] = fmax(hi[k], x[i, k])
             stack[0] = 0
             top = 1
-            while top > 0:           # the leaves whose box is within H of the marker
+            while top > 0:           # the leaves within Hg of the group's markers
                 top -= 1
                 node = &t.nodes[stack[top]]
-                if box_distance2(t, &marker_x[kk, 0], &marker_x[kk, 0], node) >= H * H:
+                if node.start >= t1 or node.start + node.count <= t0:
+                    continue
+                if box_distance2(t, lo, hi, node) >= Hg * Hg:
                     continue
                 if node.left >= 0:
                     stack[top] = node.right
                     stack[top + 1] = node.left
                     top += 2
                     continue
-                for j in range(node.start, node.start + node.count):
-                    if bins[j] <= b + max_delta:
+                for j in range(max(node.start, t0), min(node.start + node.count, t1)):
+                    if bins[j] <= b_min + max_delta:
                         continue
-                    r2 = 0.0
-                    for k in range(3):
-                        dx = sph_nearest_image(marker_x[kk, k] - x[j, k], t.box[k], t.half_box[k], t.periodic[k])
-                        r2 = r2 + dx * dx
-                    if r2 < H * H and b < marks[j]:
-                        marks[j] = b
+                    for q in range(a, e):
+                        b = mb[q]
+                        if bins[j] <= b + max_delta or b >= marks[j]:
+                            continue
+                        i = mk[q]
+                        r2 = 0.0
+                        for k in range(3):
+                            dx = sph_nearest_image(x[i, k] - x[j, k], t.box[k], t.half_box[k], t.periodic[k])
+                            r2 = r2 + dx * dx
+                        if r2 < H[i] * H[i]:
+                            marks[j] = b
+            a = e
     return marks_arr
 
 
@@ -477,41 +540,44 @@ cdef inline double _point_box_d2(const double* x, const double* lo, const double
     return d2
 
 
-def points_near_boxes(double[:, ::1] x, double[::1] reach, double[:, ::1] lo, double[:, ::1] hi,
-                      double[::1] box_reach, box_size, periodic):
-    """For each point j: is it within max(box_reach[b], reach[j]) of some box b = [lo[b], hi[b]]?
-    (minimum image on periodic axes). Selects the particles one MPI rank sends another as halo:
-    boxes are the receiver's, reach the sender's particle supports. Returns a uint8 mask."""
-    cdef int n = x.shape[0], nb = lo.shape[0], j, b, k
+def tree_points_near_boxes(Tree tree, double[:, ::1] x, double[::1] H, double margin, double allowance,
+                           double[:, ::1] lo, double[:, ::1] hi, double[::1] box_reach):
+    """For each tree particle j: is it within max(box_reach[b], margin H_j + allowance) of some box
+    b = [lo[b], hi[b]] (minimum image on periodic axes)? Selects the particles one MPI rank sends
+    another as halo: the boxes summarise the receiver's particles, H the sender's supports. The tree
+    must be refitted to (x, H). Walks the tree once per box. Returns a uint8 mask."""
+    cdef const TreeData* t = &tree.data
+    cdef int n = t.n, nb = lo.shape[0], b, j, top
     mask_arr = np.zeros(n, dtype=np.uint8)
     if n == 0 or nb == 0:
         return mask_arr
+    if x.shape[0] != n or H.shape[0] != n:
+        raise ValueError("tree_points_near_boxes: x and H must hold the tree's particles")
     cdef unsigned char[::1] mask = mask_arr
-    cdef double box[3]
-    cdef int per[3]
-    cdef double outer_lo[3]
-    cdef double outer_hi[3]
-    cdef double r, rmax = 0.0
-    for k in range(3):
-        box[k] = box_size[k]
-        per[k] = 1 if periodic[k] else 0
-        outer_lo[k] = lo[0, k]
-        outer_hi[k] = hi[0, k]
-    for b in range(nb):
-        rmax = fmax(rmax, box_reach[b])
-        for k in range(3):
-            outer_lo[k] = fmin(outer_lo[k], lo[b, k])
-            outer_hi[k] = fmax(outer_hi[k], hi[b, k])
+    cdef const TreeNode* node
+    cdef int stack[256]
+    cdef double r
     with nogil:
-        for j in prange(n, schedule="static"):
-            r = fmax(rmax, reach[j])
-            if _point_box_d2(&x[j, 0], outer_lo, outer_hi, box, per) >= r * r:
-                continue
-            for b in range(nb):
-                r = fmax(box_reach[b], reach[j])
-                if _point_box_d2(&x[j, 0], &lo[b, 0], &hi[b, 0], box, per) < r * r:
-                    mask[j] = 1
-                    break
+        for b in range(nb):
+            stack[0] = 0
+            top = 1
+            while top > 0:
+                top -= 1
+                node = &t.nodes[stack[top]]
+                r = fmax(box_reach[b], margin * node.hmax + allowance)
+                if box_distance2(t, &lo[b, 0], &hi[b, 0], node) >= r * r:
+                    continue
+                if node.left >= 0:
+                    stack[top] = node.right
+                    stack[top + 1] = node.left
+                    top += 2
+                    continue
+                for j in range(node.start, node.start + node.count):
+                    if mask[j]:
+                        continue
+                    r = fmax(box_reach[b], margin * H[j] + allowance)
+                    if _point_box_d2(&x[j, 0], &lo[b, 0], &hi[b, 0], t.box, t.periodic) < r * r:
+                        mask[j] = 1
     return mask_arr
 
 

@@ -109,10 +109,10 @@ def gradient(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
     cdef DensityLists* lists = &state.lists
     if groups.shape[0] == 0:
         return
-    # the density loop's lists hold while no position or smoothing length has changed since
+    # a gather list depends on every position and on its own particle's support: the lists
+    # hold while no position has changed (has_list checks each particle's support)
     if not (lists.valid and lists.n == x.c.n
-            and memcmp(lists.x_copy, x.c.x, 3 * x.c.n * sizeof(double)) == 0
-            and memcmp(lists.h_copy, x.c.h, x.c.n * sizeof(double)) == 0):
+            and memcmp(lists.x_copy, x.c.x, 3 * x.c.n * sizeof(double)) == 0):
         lists = NULL
     with nogil:
         if gradient_pass(x, &tree.data, &groups[0], groups.shape[0], &fl[0], lists) != 0:

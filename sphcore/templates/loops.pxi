@@ -25,7 +25,7 @@
 # fields only if no hook of the same pass writes them.
 
 from cython.parallel cimport parallel, prange, threadid
-from libc.math cimport fabs, log, sqrt, INFINITY, NAN
+from libc.math cimport fabs, fmod, log, sqrt, INFINITY, NAN
 from libc.stdlib cimport free, malloc, realloc
 from libc.string cimport memcmp, memcpy
 cimport numpy as cnp
@@ -63,10 +63,9 @@ ctypedef struct DensityLists:
     int* count
     int* arena
     double* H                  # the support radius the list is for (NaN: no list)
-    double* x_copy             # positions and smoothing lengths when the density call ended
-    double* h_copy
+    double* x_copy             # positions when the density call ended
     int n
-    int valid                  # 1 after a density call; the copies tell whether x or h changed
+    int valid                  # 1 after a density call; x_copy tells whether a position changed
 
 
 cdef void density_lists_free(DensityLists* d) noexcept nogil:
@@ -80,14 +79,12 @@ cdef void density_lists_free(DensityLists* d) noexcept nogil:
     free(d.arena)
     free(d.H)
     free(d.x_copy)
-    free(d.h_copy)
     d.arenas = NULL
     d.offset = NULL
     d.count = NULL
     d.arena = NULL
     d.H = NULL
     d.x_copy = NULL
-    d.h_copy = NULL
     d.n_arenas = 0
     d.n = 0
     d.valid = 0
@@ -104,9 +101,8 @@ cdef int density_lists_start(DensityLists* d, int n, int n_threads) noexcept nog
         d.arena = <int*> malloc(n * sizeof(int))
         d.H = <double*> malloc(n * sizeof(double))
         d.x_copy = <double*> malloc(3 * n * sizeof(double))
-        d.h_copy = <double*> malloc(n * sizeof(double))
         if d.arenas == NULL or d.offset == NULL or d.count == NULL or d.arena == NULL or \
-                d.H == NULL or d.x_copy == NULL or d.h_copy == NULL:
+                d.H == NULL or d.x_copy == NULL:
             free(d.arenas)
             d.arenas = NULL
             density_lists_free(d)
@@ -160,7 +156,6 @@ cdef class SchemeState:
         self.lists.arena = NULL
         self.lists.H = NULL
         self.lists.x_copy = NULL
-        self.lists.h_copy = NULL
         self.lists.n_arenas = 0
         self.lists.n = 0
         self.lists.valid = 0
@@ -416,7 +411,6 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, h_see
             scheme_prepare_after_density(x, act[k])
     if lists != NULL and n > 0:
         memcpy(lists.x_copy, x.c.x, 3 * n * sizeof(double))
-        memcpy(lists.h_copy, x.c.h, n * sizeof(double))
         lists.valid = 1
     return passes
 
@@ -501,19 +495,29 @@ def force(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
 # Per-particle operations of the integrator
 
 def drift(SchemeState state, double dt):
-    """Drift every particle by dt: x += v_full dt, v += a dt, the scheme's predictions."""
+    """Drift every particle by dt: x += v_full dt, v += a dt, the scheme's predictions; positions
+    on periodic axes are wrapped back into [0, L) (a drift moves a particle less than one box)."""
     cdef Ctx* x = &state.x
     cdef CoreFields* c = &x.c
     cdef int i, k
+    cdef double L, xk
     with nogil:
         for i in prange(c.n, schedule="static"):
             for k in range(3):
-                c.x[3 * i + k] += c.v_full[3 * i + k] * dt
+                xk = c.x[3 * i + k] + c.v_full[3 * i + k] * dt
+                if c.periodic[k]:
+                    L = c.box[k]
+                    if xk >= L or xk < 0.0:    # what np.mod gives, without its Python cost
+                        xk = fmod(xk, L)
+                        if xk < 0.0:
+                            xk = xk + L
+                        if xk >= L:          # a tiny negative position rounds to L
+                            xk = 0.0
+                c.x[3 * i + k] = xk
                 c.v[3 * i + k] += c.a[3 * i + k] * dt
             scheme_predict_extra(x, i, dt)
             if c.h[i] > x.cp.h_max:          # the drift may not carry h past h_max
                 c.h[i] = x.cp.h_max
-    state.particles.wrap_positions()
 
 
 def kick(SchemeState state, cnp.ndarray[int, ndim=1] active, cnp.ndarray[double, ndim=1] dt):

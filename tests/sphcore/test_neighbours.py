@@ -154,3 +154,82 @@ def test_gradient_reuses_density_lists_only_while_valid(tmp_path, scheme):
         a, b = run(name + " a", with_lists), run(name + " b", searched)
         for k, v in a.items():
             np.testing.assert_array_equal(v, b[k], err_msg=f"{name}: {k}")
+
+
+def _random_tree(seed, n=1200, periodic=True):
+    rng = np.random.default_rng(seed)
+    box = np.array([1.0, 0.8, 1.2])
+    x = rng.random((n, 3)) * box
+    H = 0.03 * np.exp(rng.uniform(np.log(0.5), np.log(5.0), n))
+    per = np.array([periodic] * 3)
+    perm, keys = morton_order(x, box, per, 3)
+    x, H = np.ascontiguousarray(x[perm]), np.ascontiguousarray(H[perm])
+    return Tree(x, H, keys, box, per, leaf_size=8), x, H, box, per
+
+
+def _separation(a, b, box, per):
+    d = a[:, None, :] - b[None, :, :]
+    for k in range(3):
+        if per[k]:
+            d[..., k] -= box[k] * np.round(d[..., k] / box[k])
+    return np.sqrt((d ** 2).sum(-1))
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_limiter_marks_against_brute_force(periodic):
+    """Grouped marker walks give, for every target in the chosen range, the smallest bin of the
+    markers within their H with bin + 2 < the target's bin."""
+    from sphcore.neighbours import limiter_marks
+
+    tree, x, H, box, per = _random_tree(3 + periodic, periodic=periodic)
+    rng = np.random.default_rng(7)
+    bins = rng.integers(20, 30, len(x)).astype(np.int8)
+    markers = rng.choice(len(x), 300, replace=False)
+    marker_bins = (bins[markers] - rng.integers(0, 4, markers.size)).astype(np.int8)
+    t0, t1 = 200, 900
+    marks = limiter_marks(tree, x, H, bins, markers, marker_bins, target_start=t0, target_stop=t1)
+    r = _separation(x[markers], x, box, per)
+    can = (r < H[markers][:, None]) & (bins[None, :] > marker_bins[:, None] + 2)
+    expected = np.where(can, marker_bins[:, None], 127).min(axis=0).astype(np.int8)
+    expected[:t0] = expected[t1:] = 127
+    np.testing.assert_array_equal(marks, expected)
+    assert (marks < 127).sum() > 50                      # the case is not trivial
+
+
+def test_points_near_boxes_against_brute_force():
+    """A particle is selected iff it lies within max(box reach, margin H + allowance) of a box."""
+    from sphcore.neighbours import tree_points_near_boxes
+
+    tree, x, H, box, per = _random_tree(11)
+    rng = np.random.default_rng(5)
+    lo = rng.random((40, 3)) * box * 0.9
+    hi = lo + rng.random((40, 3)) * 0.1
+    R = rng.uniform(0.0, 0.05, 40)
+    margin, allowance = 1.25, 0.01
+    got = tree_points_near_boxes(tree, x, H, margin, allowance, lo, hi, R).astype(bool)
+    gap = np.maximum(0.0, np.maximum(lo[None] - x[:, None], x[:, None] - hi[None]))
+    wrap = np.minimum(np.abs(lo[None] + box - x[:, None]), np.abs(x[:, None] - hi[None] + box))
+    gap = np.where(gap > 0, np.minimum(gap, wrap), 0.0)
+    d = np.sqrt((gap ** 2).sum(-1))
+    expected = (d < np.maximum(R[None, :], margin * H[:, None] + allowance)).any(axis=1)
+    np.testing.assert_array_equal(got, expected)
+    assert 0 < got.sum() < len(x)
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_morton_keys_interleave_the_cell_bits(dim):
+    """Bit b of the cell on axis k is bit dim * b + k of the key; positions clip to the grid."""
+    from sphcore.neighbours import morton_keys
+
+    rng = np.random.default_rng(dim)
+    x = np.zeros((5000, 3))
+    x[:, :dim] = rng.uniform(-0.1, 1.1, (5000, dim))
+    x[0, :dim], x[1, :dim] = 0.0, 1.0
+    keys = morton_keys(x, np.zeros(3), np.ones(3), dim)
+    cells = 1 << 21
+    expected = np.zeros(len(x), dtype=np.uint64)
+    for k in range(dim):
+        c = np.clip((x[:, k] * cells).astype(np.int64), 0, cells - 1).astype(np.uint64)
+        for b in range(21):
+            expected |= ((c >> np.uint64(b)) & np.uint64(1)) << np.uint64(dim * b + k)
+    np.testing.assert_array_equal(keys, expected)
