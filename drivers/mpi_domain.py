@@ -6,20 +6,30 @@ re-sort (after drifts, when the integrator re-orders the particles) the keys are
 particles whose key left their rank's range migrate; the ranges themselves are recomputed when the
 work measured since the last partition is imbalanced by more than `imbalance_threshold`.
 
-Before the hydro loops of a step, each rank receives as halo every remote particle within reach of
-its active particles: within the active particles' support H_i (gather loops) or within the remote
-particle's own H_j (the symmetric force loop), both enlarged by `halo_margin` because h changes in
-the density iteration. After the density loop every rank checks that no h iteration outgrew the
-margin; if one did, the loops are redone from the unchanged particles with a doubled margin. Between
-loops, the fields of active particles are sent again to the ranks that hold them as halo ("the
-results a later loop needs"). The loops run on the merged set of own and halo particles, kept in
-the same (key, id) order as the serial run, so every particle sums its neighbours in the serial
-order: the MPI result is bit-identical to the serial one, whatever the number of ranks.
+At every re-sort each rank also builds its *local view*: its own particles plus copies of every
+remote particle that any of its particles may interact with before the next re-sort, namely those
+within `halo_margin` x H + `allowance` of its particles (gather loops) or of whose own support
+enlarged so (the symmetric force loop); the allowance covers the drift of two particles towards
+each other until the next re-sort. The view is kept in the serial (key, id) order. The own
+particles form one contiguous block of it (the ranges of the curve are contiguous), so the
+integrator's particle set *is* that block: loops, kicks and time-steps write the view directly.
+
+Between re-sorts the view persists. Each rank drifts the whole view, copies included (the drift is
+the same compiled arithmetic on the same values, so the copies stay bit-identical to their owners).
+Before the loops of a step, an owner sends the particles it changed outside drifts (those kicked
+since the last loops: time-step changes, the limiter, feedback all come with a kick); between loops
+it sends its active particles. Only active particles and the copies they changed travel. After the
+density loop every rank checks that no h iteration, and no drifted support, outgrew the view; if
+one did, the active particles are restored, the view is rebuilt with a doubled margin and the
+stages are redone. Every particle sums its neighbours in the serial order, so the MPI result is
+bit-identical to the serial one, whatever the number of ranks.
 
 Snapshots are gathered to rank 0, which writes one file that reads as a serial snapshot; initial
 conditions are read by every rank for its own slice only. Restart files are not written under MPI.
 """
 from __future__ import annotations
+
+import time
 
 import numpy as np
 from mpi4py import MPI
@@ -27,15 +37,17 @@ from mpi4py import MPI
 from sphcore.domain import distance2, timed
 from sphcore.initial_conditions import InitialConditionsError
 from sphcore.neighbours import (Tree, curve_order, limiter_marks, morton_frame, morton_keys,
-                                points_near_boxes)
+                                tree_points_near_boxes)
+from sphcore.rows import copy_rows, pack_rows, unpack_rows
 from sphcore.run_errors import RunError
+from sphcore.simulation import RESORT_DRIFT_FRACTION
 
 #: Particles per box in the domain summaries a rank sends the others.
 BOX_CHUNK = 64
 
 
 class RowLayout:
-    """Packs chosen fields of chosen particles into rows of bytes (one row per particle) and back."""
+    """Packs chosen fields of particles into rows of bytes (one row per particle) and back."""
 
     def __init__(self, columns):
         """columns: (name, dtype, components) in a fixed order, the same on every rank."""
@@ -48,38 +60,55 @@ class RowLayout:
         cols = [(name, spec.dtype, spec.components) for name, spec in sorted(particles.specs.items())]
         return cls(cols + list(extra))
 
-    def pack(self, arrays, idx) -> np.ndarray:
-        """(len(idx), row_bytes) uint8 rows of arrays[name][idx]."""
-        parts = [np.ascontiguousarray(arrays[name][idx], dtype=dt).reshape(len(idx), comps).view(np.uint8)
-                 for name, dt, comps in self.columns]
-        return np.hstack(parts) if parts else np.zeros((len(idx), 0), np.uint8)
+    def pack(self, arrays, idx=None) -> np.ndarray:
+        """(rows, row_bytes) uint8: arrays[name][idx] (all of arrays[name] when idx is None)."""
+        n = len(idx) if idx is not None else len(arrays[self.columns[0][0]])
+        rows = np.empty((n, self.row_bytes), dtype=np.uint8)
+        off = 0
+        for (name, dt, comps), w in zip(self.columns, self.widths):
+            values = arrays[name][idx] if idx is not None else arrays[name]
+            rows[:, off:off + w] = np.ascontiguousarray(values, dtype=dt).reshape(n, comps).view(np.uint8)
+            off += w
+        return rows
 
     def unpack(self, rows) -> dict:
-        out, off = {}, 0
-        for (name, dt, comps), w in zip(self.columns, self.widths):
-            arr = np.ascontiguousarray(rows[:, off:off + w]).view(dt)
-            out[name] = arr.reshape(len(rows)) if comps == 1 else arr.reshape(len(rows), comps)
-            off += w
-        return out
+        return {name: self.column(rows, name) for name, _, _ in self.columns}
+
+    def column(self, rows, name) -> np.ndarray:
+        """One column of packed rows, as an array of its dtype."""
+        k = [c[0] for c in self.columns].index(name)
+        _, dt, comps = self.columns[k]
+        off = sum(self.widths[:k])
+        arr = np.ascontiguousarray(rows[:, off:off + self.widths[k]]).view(dt)
+        return arr.reshape(len(rows)) if comps == 1 else arr.reshape(len(rows), comps)
+
+    def byte_columns(self, particles) -> list:
+        """The particle set's fields of this layout (its leading columns) as (n, bytes) uint8
+        views, for the compiled sphcore.rows copies."""
+        return [particles[name].view(np.uint8).reshape(particles.n, dt.itemsize * comps)
+                for name, dt, comps in self.columns if particles.has(name)]
 
 
-class Halo:
-    """One step's working set (own particles near the active ones, plus the halo, in curve order)
-    and who sent what to whom."""
+class LocalView:
+    """A rank's own particles and the copies of remote particles they may meet before the next
+    re-sort, in the serial (key, id) order."""
 
-    def __init__(self, merged, keys, local, merged_of_own, halo_idx, exports, sources, halo_active,
-                 own_active, reach, box_reach):
-        self.merged = merged            # ParticleSet of the working set, (key, id) order
+    def __init__(self, particles, keys, start, hydro, tree, exports, halo_slots, reach, box_reach,
+                 margin, drift0):
+        self.particles = particles      # ParticleSet of the view
         self.keys = keys                # their Morton keys
-        self.local = local              # own particles in the working set (own indices)
-        self.merged_of_own = merged_of_own  # working-set index of each own particle (-1: absent)
-        self.halo_idx = halo_idx        # working-set index of each received particle (receive order)
-        self.exports = exports          # per rank: own indices sent to it
-        self.sources = sources          # per rank: slice of the receive order it sent
-        self.halo_active = halo_active  # received particles that are active this step
-        self.own_active = own_active    # own particles that are active this step
-        self.reach = reach              # margin x H of each own particle when the halo was chosen
-        self.box_reach = box_reach      # per active particle: the reach of its box in the summary
+        self.start = start              # own particles are the block [start, start + n_own)
+        self.hydro = hydro              # the scheme bound to the view
+        self.tree = tree                # tree over the view
+        self.exports = exports          # per rank: own indices it holds copies of (increasing)
+        self.halo_slots = halo_slots    # per rank: view index of each copy of its particles, in its export order
+        self.reach = reach              # per own particle: margin H + allowance when the view was built
+        self.box_reach = box_reach      # per own particle: the reach of its box in the summary
+        self.margin = margin
+        self.drift0 = drift0            # the integrator's drift_since_sort when the view was built
+        # a refresh row: every field's bytes, then the particle's position in the export list
+        self.layout = RowLayout.of(particles, [("export_pos", np.int64, 1)])
+        self.columns = self.layout.byte_columns(particles)
 
 
 class MPIDomain:
@@ -87,13 +116,14 @@ class MPIDomain:
 
     comm                 an mpi4py communicator
     check_ids            debug mode: every step, check that each particle id lives on exactly one rank
-    imbalance_threshold  repartition at a re-sort when max/mean work per rank exceeds 1 + this
+    imbalance_threshold  repartition at a re-sort when the ranks' hydro-loop times since the last
+                         partition exceed 1 + this times their mean
     halo_margin          factor on supports when choosing halo particles (doubled on a miss)
     """
 
     supports_restarts = False
 
-    def __init__(self, comm, *, check_ids: bool = False, imbalance_threshold: float = 0.1,
+    def __init__(self, comm, *, check_ids: bool = False, imbalance_threshold: float = 0.05,
                  halo_margin: float = 1.25):
         self.comm = comm
         self.rank, self.size = comm.rank, comm.size
@@ -102,22 +132,39 @@ class MPIDomain:
         self.imbalance_threshold = imbalance_threshold
         self.halo_margin = halo_margin
         self.splits = None            # (size - 1,) uint64: rank r owns keys in [splits[r-1], splits[r])
-        self.work = 0                 # particle-updates since the last partition
+        self.updates = 0              # particle-updates since the last partition
+        self.work = 0.0               # seconds in the hydro loops since the last partition
+        self.view = None              # the LocalView, built at every re-sort
+        self._touched = None          # own particles changed outside the loops since the last loops
         self._timers = {"communication": 0.0, "halo_particles": 0, "halo_retries": 0,
-                        "repartitions": 0, "migrated": 0}
+                        "repartitions": 0, "migrated": 0, "copies_refreshed": 0}
 
     # -- reductions ------------------------------------------------------------------------------
+    def _scalar_reduce(self, value, op):
+        """Allreduce of one number through a buffer (no pickling: this runs several times a step)."""
+        if isinstance(value, (bool, np.bool_)):
+            kind, cast = np.int64, bool
+        elif isinstance(value, (int, np.integer)) and -2**63 <= value < 2**63:
+            kind, cast = np.int64, int
+        elif isinstance(value, (float, np.floating)):
+            kind, cast = np.float64, float
+        else:
+            return self.comm.allreduce(value, op=op)
+        out = np.empty(1, dtype=kind)
+        self.comm.Allreduce(np.array([value], dtype=kind), out, op=op)
+        return cast(out[0])
+
     def sum(self, value):
-        return self.comm.allreduce(value, op=MPI.SUM)
+        return self._scalar_reduce(value, MPI.SUM)
 
     def min(self, value):
-        return self.comm.allreduce(value, op=MPI.MIN)
+        return self._scalar_reduce(value, MPI.MIN)
 
     def max(self, value):
-        return self.comm.allreduce(value, op=MPI.MAX)
+        return self._scalar_reduce(value, MPI.MAX)
 
     def any(self, flag) -> bool:
-        return bool(self.comm.allreduce(bool(flag), op=MPI.LOR))
+        return self._scalar_reduce(bool(flag), MPI.LOR)
 
     def step_summary(self, bin_min, bin_max, updates, stop):
         rows = self.comm.allgather((bin_min, bin_max, updates, stop))
@@ -164,7 +211,8 @@ class MPIDomain:
             rows = np.ascontiguousarray(rows[order])
             row_bytes = rows.shape[1] * rows.dtype.itemsize
             counts = np.bincount(dest, minlength=self.size).astype(np.int64)
-            recv_counts = np.asarray(self.comm.alltoall(counts.tolist()), dtype=np.int64)
+            recv_counts = np.empty(self.size, dtype=np.int64)
+            self.comm.Alltoall(counts, recv_counts)
             send = rows.view(np.uint8).reshape(-1)
             recv = np.empty(int(recv_counts.sum()) * row_bytes, dtype=np.uint8)
             sdispl = np.concatenate([[0], np.cumsum(counts)[:-1]]) * row_bytes
@@ -185,24 +233,35 @@ class MPIDomain:
         R = np.maximum.reduceat(reach, starts) if reach is not None else np.zeros(len(starts))
         return np.ascontiguousarray(lo), np.ascontiguousarray(hi), np.ascontiguousarray(R)
 
-    def _send_near(self, p, x, reach, boxes):
-        """Per particle, the rank it goes to for each remote rank whose boxes it reaches: returns
-        (particle indices, destination ranks), grouped by destination."""
-        idx, dest = [], []
-        for r, (lo, hi, R) in enumerate(boxes):
-            if r == self.rank or len(lo) == 0:
-                continue
-            sel = np.flatnonzero(points_near_boxes(x, reach, lo, hi, R, p.box_size, p.periodic))
-            idx.append(sel)
-            dest.append(np.full(sel.size, r, dtype=np.int64))
-        if not idx:
-            return np.zeros(0, np.int64), np.zeros(0, np.int64)
-        return np.concatenate(idx), np.concatenate(dest)
+    def _to_holders(self, selected):
+        """For the own particles flagged in the bool mask `selected`: (view indices, destination
+        ranks, positions in the destinations' export lists), one entry per rank holding a copy."""
+        v = self.view
+        pos = [np.flatnonzero(selected[e]) for e in v.exports]
+        dest = np.concatenate([np.full(q.size, r, dtype=np.int64) for r, q in enumerate(pos)])
+        idx = v.start + np.concatenate([e[q] for e, q in zip(v.exports, pos)]).astype(np.int64)
+        return idx, dest, np.concatenate(pos).astype(np.int64)
 
-    # -- ordering, partition and migration -------------------------------------------------------
+    def _copy_slots(self, export_pos, sources) -> np.ndarray:
+        """View indices of received copies, from the senders' export positions."""
+        return np.concatenate([self.view.halo_slots[r][export_pos[s]] for r, s in enumerate(sources)])
+
+    def _send_changed(self, selected) -> None:
+        """Refresh, on every rank holding copies, the own particles flagged in `selected`."""
+        v = self.view
+        idx, dest, pos = self._to_holders(selected)
+        rows = np.empty((len(idx), v.layout.row_bytes), dtype=np.uint8)
+        pack_rows(v.columns, idx, rows)
+        rows[:, -8:] = pos.view(np.uint8).reshape(-1, 8)
+        received, sources = self._alltoallv(rows, dest)
+        export_pos = np.ascontiguousarray(received[:, -8:]).view(np.int64).reshape(-1)
+        unpack_rows(v.columns, self._copy_slots(export_pos, sources), received)
+        self._timers["copies_refreshed"] += len(received)
+
+    # -- ordering, partition, migration and the local view ---------------------------------------
     def sort(self, sim) -> None:
         """Recompute the keys in the global frame, repartition if imbalanced, migrate the particles
-        whose key left this rank's range, sort each rank's particles by (key, id), build its tree."""
+        whose key left this rank's range, sort each rank's particles by (key, id), build the view."""
         p = sim.particles
         lo, span = morton_frame(p.x, p.box_size, p.periodic, p.dim)
         for k in range(p.dim):
@@ -211,10 +270,15 @@ class MPIDomain:
                 x_hi = self.max(float(p.x[:, k].max()) if p.n else -np.inf)
                 lo[k], span[k] = x_lo, max(x_hi - x_lo, 1e-300)
         keys = morton_keys(p.x, lo, span, p.dim)
-        work = self.comm.allgather(self.work)
-        if self.splits is None or max(work) > (1 + self.imbalance_threshold) * max(np.mean(work), 1e-300):
-            self.splits = self._split(keys, np.ldexp(1.0, -p.time_bin.astype(np.int64)))
-            self.work = 0
+        work = self.comm.allgather((self.work, self.updates))
+        times = [w for w, _ in work]
+        if self.splits is None or max(times) > (1 + self.imbalance_threshold) * max(np.mean(times), 1e-300):
+            # a particle's expected work: how often it is active (2^-bin), times what an update
+            # cost on its rank since the last partition (relative to the mean over ranks)
+            costs = [w / u for w, u in work if u > 0]
+            cost = self.work / self.updates / np.mean(costs) if self.updates > 0 and costs else 1.0
+            self.splits = self._split(keys, cost * np.ldexp(1.0, -p.time_bin.astype(np.int64)))
+            self.work, self.updates = 0.0, 0
             self._timers["repartitions"] += 1
         dest = np.searchsorted(self.splits, keys, side="right")
         layout = RowLayout.of(p, [("sort_key", np.uint64, 1)])
@@ -222,18 +286,17 @@ class MPIDomain:
         self._timers["migrated"] += int(leaving.sum())
         arrays = {name: p[name] for name in p.field_names()}
         arrays["sort_key"] = keys
-        rows = layout.pack(arrays, np.flatnonzero(leaving))
-        received, _ = self._alltoallv(rows, dest[leaving])
-        came = layout.unpack(received)
+        received, _ = self._alltoallv(layout.pack(arrays, np.flatnonzero(leaving)), dest[leaving])
         stay = np.flatnonzero(~leaving)
-        new = p.empty_like(stay.size + len(received))
-        new_keys = np.concatenate([keys[stay], came["sort_key"]])
-        order = curve_order(new_keys, np.concatenate([p.ids[stay], came["ids"]]))
-        for name in p.field_names():
-            new[name] = np.concatenate([p[name][stay], came[name]])[order]
-        sim.adopt(new)
-        sim.tree_keys = new_keys[order]
-        sim.tree = Tree(new.x, sim.kernel.gamma * new.h, sim.tree_keys, new.box_size, new.periodic)
+        new = p.empty_like(stay.size + len(received), filled=False)
+        new_keys = np.concatenate([keys[stay], layout.column(received, "sort_key")])
+        order = curve_order(new_keys, np.concatenate([p.ids[stay], layout.column(received, "ids")]))
+        slot = np.empty(new.n, dtype=np.int64)           # new index of stayers, then arrivals
+        slot[order] = np.arange(new.n)
+        columns = layout.byte_columns(new)
+        copy_rows(layout.byte_columns(p), stay.astype(np.int64), columns, slot[:stay.size])
+        unpack_rows(columns, slot[stay.size:], received)
+        self._build_view(sim, new, new_keys[order], self.halo_margin)
 
     def _split(self, keys, weights) -> np.ndarray:
         """Keys splitting the curve into `size` ranges of equal total weight (bisection on the key
@@ -255,110 +318,131 @@ class MPIDomain:
                 break
         return lo
 
-    # -- hydro loops -----------------------------------------------------------------------------
-    def loops(self, sim, active, stages) -> None:
-        """Run the stages on this rank's active particles with their halos (see the module doc)."""
-        margin = self.halo_margin
-        while True:
-            halo = self._exchange_halo(sim, active, margin)
-            if self._run_stages(sim, halo, active, stages):
-                break
-            margin *= 2.0
-            self._timers["halo_retries"] += 1
-        # the loops write only active particles (convert_quantities: every particle)
-        own = sim.particles
-        back = halo.local if "convert" in stages else active
-        for name in own.field_names():
-            own[name][back] = halo.merged[name][halo.merged_of_own[back]]
-        self.work += len(active)
-
-    def _exchange_halo(self, sim, active, margin) -> "Halo":
-        """The step's working set: every particle, own or remote, within reach of this rank's
-        active particles (own ones far from any active particle are left out: the cost of a step
-        follows its active particles), in the serial curve order."""
-        own = sim.particles
-        reach = margin * sim.kernel.gamma * own.h
-        boxes = self.comm.allgather(self._boxes(own.x[active], reach[active]))
-        idx, dest = self._send_near(own, own.x, reach, boxes)
-        lo, hi, R = boxes[self.rank]
-        local = np.flatnonzero(points_near_boxes(own.x, reach, lo, hi, R, own.box_size, own.periodic))
-        is_active = np.zeros(own.n, dtype=np.uint8)
-        is_active[active] = 1
-        layout = RowLayout.of(own, [("sort_key", np.uint64, 1), ("active", np.uint8, 1)])
-        arrays = {name: own[name] for name in own.field_names()}
-        arrays["sort_key"], arrays["active"] = sim.tree_keys, is_active
-        received, sources = self._alltoallv(layout.pack(arrays, idx), dest)
-        came = layout.unpack(received)
-        self._timers["halo_particles"] += len(received)
-        n_local, n = local.size, local.size + len(received)
-        keys = np.concatenate([sim.tree_keys[local], came["sort_key"]])
-        perm = curve_order(keys, np.concatenate([own.ids[local], came["ids"]]))
+    def _build_view(self, sim, own, keys, margin) -> None:
+        """Make the local view of the own particles `own` ((key, id) order, Morton keys `keys`):
+        receive copies of the remote particles within reach, merge in curve order, and hand the
+        integrator the own block of it."""
+        gamma = sim.kernel.gamma
+        H = gamma * own.h
+        h_min = self.min(float(own.h.min()) if own.n else np.inf)
+        allowance = 2.0 * RESORT_DRIFT_FRACTION * h_min   # two particles' drift until the next re-sort
+        reach = margin * H + allowance
+        boxes = self.comm.allgather(self._boxes(own.x, reach))
+        own_tree = Tree(own.x, H, keys, own.box_size, own.periodic)
+        exports = []
+        for r, (lo, hi, R) in enumerate(boxes):
+            near = (tree_points_near_boxes(own_tree, own.x, H, margin, allowance, lo, hi, R)
+                    if r != self.rank else np.zeros(0, dtype=np.uint8))
+            exports.append(np.flatnonzero(near))
+        dest = np.concatenate([np.full(e.size, r, dtype=np.int64) for r, e in enumerate(exports)])
+        layout = RowLayout.of(own, [("sort_key", np.uint64, 1)])
+        sent = np.concatenate(exports).astype(np.int64)
+        rows = np.empty((sent.size, layout.row_bytes), dtype=np.uint8)
+        pack_rows(layout.byte_columns(own), sent, rows)
+        rows[:, -8:] = keys[sent].view(np.uint8).reshape(-1, 8)
+        received, sources = self._alltoallv(rows, dest)
+        n_own, n = own.n, own.n + len(received)
+        all_keys = np.concatenate([keys, layout.column(received, "sort_key")])
+        perm = curve_order(all_keys, np.concatenate([own.ids, layout.column(received, "ids")]))
         inv = np.empty(n, dtype=np.int64)
         inv[perm] = np.arange(n)
-        merged = own.empty_like(n)
+        start = int(inv[0]) if n_own else 0
+        if n_own and not np.array_equal(inv[:n_own], np.arange(start, start + n_own)):
+            raise RunError("MPI decomposition: the own particles are not one block of the curve")
+        full = own.empty_like(n, filled=False)
         for name in own.field_names():
-            arr = merged[name]
-            arr[inv[:n_local]] = own[name][local]
-            arr[inv[n_local:]] = came[name]
-        merged_of_own = np.full(own.n, -1, dtype=np.int64)
-        merged_of_own[local] = inv[:n_local]
-        exports = [idx[dest == r] for r in range(self.size)]        # each in increasing index order
-        return Halo(merged, keys[perm], local, merged_of_own, inv[n_local:], exports, sources,
-                    came["active"].astype(bool), is_active.astype(bool), reach,
-                    np.repeat(R, BOX_CHUNK)[:len(active)])
+            full[name][start:start + n_own] = own[name]
+        unpack_rows(layout.byte_columns(full), inv[n_own:], received)
+        halo_slots = [inv[n_own + s.start:n_own + s.stop] for s in sources]
+        sim.adopt(full.view(start, start + n_own))
+        sim.tree_keys = keys
+        sim.tree = None                       # the loops use the view's tree
+        hydro = sim.scheme.bind(full, sim.kernel, sim.core_params, sim.hydro.params, sim.gamma)
+        tree = Tree(full.x, gamma * full.h, all_keys[perm], full.box_size, full.periodic)
+        _, _, R = boxes[self.rank]
+        self.view = LocalView(full, all_keys[perm], start, hydro, tree, exports, halo_slots, reach,
+                              np.repeat(R, BOX_CHUNK)[:n_own], margin, sim.drift_since_sort)
+        self._touched = np.zeros(n_own, dtype=bool)
+        self._timers["halo_particles"] += len(received)
 
-    def _run_stages(self, sim, halo, active, stages) -> bool:
-        """The stages on the merged set; False (on every rank) if a halo did not cover an h iteration."""
-        m = halo.merged
+    # -- the integrator's hooks ------------------------------------------------------------------
+    def drift(self, sim, dt: float) -> None:
+        """Drift the whole view (own particles and copies) by dt."""
+        self.view.hydro.drift(dt)
+
+    def touch(self, idx) -> None:
+        """Own particles idx changed outside the loops: refresh their copies before the next loops."""
+        if self.view is not None:
+            self._touched[idx] = True
+
+    def loops(self, sim, active, stages) -> None:
+        """Run the stages on this rank's active particles in its view (see the module doc)."""
+        self._send_changed(self._touched)
+        self._touched[:] = False
+        own = sim.particles
+        saved = {name: own[name][active].copy() for name in own.field_names()}
+        while not self._run_stages(sim, active, stages):
+            own = sim.particles
+            for name, values in saved.items():
+                own[name][active] = values
+            self._timers["halo_retries"] += 1
+            self._build_view(sim, own, sim.tree_keys, 2.0 * self.view.margin)
+        self._touched[active] = True
+        if "convert" in stages:
+            self._touched[:] = True
+        self.updates += len(active)
+
+    def _run_stages(self, sim, active, stages) -> bool:
+        """The stages in the view; False (on every rank) if the view did not cover an h iteration
+        or a drifted support."""
+        v = self.view
+        m = v.particles
         gamma = sim.kernel.gamma
-        act = halo.merged_of_own[active].astype(np.int32)
-        if act.size:          # a rank without active particles still joins every exchange
-            hydro = sim.scheme.bind(m, sim.kernel, sim.core_params, sim.hydro.params, sim.gamma)
-            tree = Tree(m.x, gamma * m.h, halo.keys, m.box_size, m.periodic)
+        act = (v.start + active).astype(np.int32)
+        is_active = np.zeros(sim.particles.n, dtype=bool)
+        is_active[active] = True
+        drift = 2.0 * (sim.drift_since_sort - v.drift0)      # two particles' drift since the build
         for k, stage in enumerate(stages):
             if stage == "density":
                 h_seen = np.zeros(m.n)
                 if act.size:
-                    sim.run_stage(hydro, tree, act, stage, h_seen)
-                gathered = np.all(gamma * h_seen[act] <= halo.box_reach)    # every iteration's sums
-                exported = np.all(gamma * m.h[act] <= halo.reach[active])   # symmetric halo of others
+                    self._stage(sim, act, stage, h_seen)
+                gathered = np.all(gamma * h_seen[act] + drift <= v.box_reach[active])
+                exported = np.all(gamma * sim.particles.h + drift <= v.reach)
                 if not self.min(bool(gathered and exported)):
                     return False
             elif act.size:
-                sim.run_stage(hydro, tree, act, stage)
+                self._stage(sim, act, stage)
             if k < len(stages) - 1:
-                self._refresh(halo)
+                self._send_changed(is_active)
         return True
 
-    def _refresh(self, halo) -> None:
-        """Send the current fields of the active exported particles to the ranks holding them."""
-        m = halo.merged
-        layout = RowLayout.of(m)
-        sel = [idx[halo.own_active[idx]] for idx in halo.exports]
-        dest = np.concatenate([np.full(s.size, r, dtype=np.int64) for r, s in enumerate(sel)])
-        sel = np.concatenate(sel)
-        arrays = {name: m[name] for name in m.field_names()}
-        received, _ = self._alltoallv(layout.pack(arrays, halo.merged_of_own[sel]), dest)
-        came = layout.unpack(received)
-        slots = np.concatenate([halo.halo_idx[s][halo.halo_active[s]] for s in halo.sources])
-        for name in m.field_names():
-            m[name][slots] = came[name]
+    def _stage(self, sim, act, stage, h_seen=None) -> None:
+        """One stage in the view for the active view indices act; its time counts as work."""
+        t0 = time.perf_counter()
+        sim.run_stage(self.view.hydro, self.view.tree, act, stage, h_seen)
+        self.work += time.perf_counter() - t0
 
     # -- time-step limiter, feedback targets, outputs, checks ------------------------------------
     def limiter_marks(self, sim, markers) -> np.ndarray:
-        """Marks of this rank's particles from the markers of every rank within their reach."""
-        p = sim.particles
-        H = sim.kernel.gamma * p.h
-        lo, hi, _ = self._boxes(p.x)
-        boxes = self.comm.allgather((lo, hi, np.zeros(len(lo))))
-        mx, mH = np.ascontiguousarray(p.x[markers]), np.ascontiguousarray(H[markers])
-        idx, dest = self._send_near(p, mx, mH, boxes)
-        rows = np.column_stack([mx, mH, p.time_bin[markers].astype(np.float64)])
-        received, _ = self._alltoallv(rows[idx], dest)
-        allm = np.vstack([rows, received])
-        sim.tree.refit(p.x, H)
-        return limiter_marks(sim.tree, p.x, p.time_bin, np.ascontiguousarray(allm[:, :3]),
-                             np.ascontiguousarray(allm[:, 3]), allm[:, 4].astype(np.int8))
+        """Marks of this rank's particles from the markers of every rank within their reach: each
+        marker is sent (as its export position and new bin) to the ranks holding a copy of it."""
+        v = self.view
+        m = v.particles
+        own = sim.particles
+        is_marker = np.zeros(own.n, dtype=bool)
+        is_marker[markers] = True
+        idx, dest, pos = self._to_holders(is_marker)
+        rows = np.column_stack([pos, m.time_bin[idx].astype(np.int64)])
+        received, sources = self._alltoallv(rows, dest)
+        slots = np.concatenate([v.start + np.asarray(markers, dtype=np.int64),
+                                self._copy_slots(received[:, 0], sources)])
+        bins = np.concatenate([own.time_bin[markers], received[:, 1].astype(np.int8)])
+        H = sim.kernel.gamma * m.h
+        v.tree.refit(m.x, H)
+        marks = limiter_marks(v.tree, m.x, H, m.time_bin, slots, bins,
+                              target_start=v.start, target_stop=v.start + own.n)
+        return marks[v.start:v.start + own.n]
 
     def nearest_ids(self, particles, centre, count: int) -> np.ndarray:
         """Ids of the `count` particles nearest to `centre` over all ranks (ties in curve order)."""

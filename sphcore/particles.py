@@ -65,9 +65,16 @@ class ParticleSet:
     def field_names(self):
         return list(self._arrays)
 
-    def empty_like(self, n: int) -> "ParticleSet":
-        """A set of n zeroed particles with the same box and the same declared fields."""
-        new = ParticleSet(n, self.dim, self.box_size, self.periodic)
+    def empty_like(self, n: int, filled: bool = True) -> "ParticleSet":
+        """A set of n particles with the same box and the same declared fields, holding each
+        field's initial value (filled=False: uninitialised memory, for a caller that writes every
+        field of every particle)."""
+        new = ParticleSet(0 if not filled else n, self.dim, self.box_size, self.periodic)
+        if not filled:
+            new.n = int(n)
+            new._arrays = {name: np.empty(spec.shape(n), dtype=spec.dtype) for name, spec in self.specs.items()}
+            new.specs = dict(self.specs)
+            return new
         for spec in self.specs.values():
             new.declare(spec)
         return new
@@ -77,6 +84,15 @@ class ParticleSet:
         new = self.empty_like(len(idx))
         for name, arr in self._arrays.items():
             new._arrays[name][...] = arr[idx]
+        return new
+
+    def view(self, start: int, stop: int) -> "ParticleSet":
+        """Particles start..stop-1 as a set sharing this one's memory (a write to either is seen by
+        both). Fields declared on the view later are its own."""
+        new = ParticleSet(0, self.dim, self.box_size, self.periodic)
+        new.n = int(stop - start)
+        new.specs = dict(self.specs)
+        new._arrays = {name: arr[start:stop] for name, arr in self._arrays.items()}
         return new
 
     def reorder(self, perm: np.ndarray) -> None:

@@ -229,11 +229,13 @@ class Simulation:
             v = self.particles.v_full
             v2_max = float(np.max(np.einsum("ij,ij->i", v, v))) if len(v) else 0.0
             self.drift_since_sort += dt * float(np.sqrt(self.domain.max(v2_max)))
-            self.hydro.drift(dt)
+            self.domain.drift(self, dt)
             self.t_drifted = t
 
     def _kick(self, idx, ticks):
-        """Kick particles idx over `ticks` integer ticks each (an int or an array)."""
+        """Kick particles idx over `ticks` integer ticks each (an int or an array). Every change to a
+        particle outside the hydro loops comes with a kick (time-step bins, feedback, the limiter)."""
+        self.domain.touch(idx)
         dt = np.empty(idx.shape)
         dt[:] = np.asarray(ticks, dtype=np.float64) * self.timeline.time_base
         for effect in self.effects:
@@ -361,11 +363,14 @@ class Simulation:
         self._feedback = []
         return np.concatenate(heated).astype(np.int32)
 
-    def _check_finite(self):
+    def _check_finite(self, active):
+        """Raise if a particle updated this step (the loops and the kick of `active`) holds a
+        non-finite value; the others only drifted with finite velocities."""
         p = self.particles
-        bad = ~(np.isfinite(p.u) & np.isfinite(p.rho) & np.isfinite(p.x).all(axis=1) & np.isfinite(p.v).all(axis=1))
+        bad = ~(np.isfinite(p.u[active]) & np.isfinite(p.rho[active]) & np.isfinite(p.x[active]).all(axis=1)
+                & np.isfinite(p.v[active]).all(axis=1))
         if bad.any():
-            k = np.flatnonzero(bad)[:5]
+            k = active[np.flatnonzero(bad)[:5]]
             raise RunError(f"non-finite values after step {self.step} (t = {self.t_drifted:.6g}) for "
                            f"{int(bad.sum())} particle(s), ids {p.ids[k].tolist()}")
 
@@ -396,11 +401,13 @@ class Simulation:
         local = int(((self.ti_current // dti + 1) * dti).min()) if dti.size else MAX_NR_TIMESTEPS
         return self.domain.min(local)
 
-    def advance(self):
-        """One step to the next step end: drift all, loops and kick2 of the active particles,
-        their new time-steps, the limiter, kick1. Returns (dt, number of active particles)."""
+    def advance(self, ti_next: int | None = None):
+        """One step to the next step end (ti_next, if the caller has it from next_step_end): drift
+        all, loops and kick2 of the active particles, their new time-steps, the limiter, kick1.
+        Returns (dt, number of active particles)."""
         tl = self.timeline
-        ti_next = self.next_step_end()
+        if ti_next is None:
+            ti_next = self.next_step_end()
         self._drift_to(tl.time(ti_next))
         h_min = self.domain.min(float(self.particles.h.min()) if self.particles.n else np.inf)
         if self.drift_since_sort > RESORT_DRIFT_FRACTION * h_min:
@@ -420,7 +427,7 @@ class Simulation:
         if self.invariants is not None:
             self.invariants.check(self)
         else:
-            self._check_finite()
+            self._check_finite(active)
         for effect in self.effects:
             effect.feedback(self, t_prev, tl.time(ti_next))
         flagged = self._apply_feedback()
@@ -538,12 +545,13 @@ class Simulation:
                 self.initialise()
                 self._outputs(tl.time_begin, stats_file, at_start=True)
             while self.ti_current < MAX_NR_TIMESTEPS and (max_steps is None or self.step < max_steps):
-                t_next = tl.time(self.next_step_end())
+                ti_next = self.next_step_end()
+                t_next = tl.time(ti_next)
                 while self.out_times and self.out_times[0] < t_next - 1e-12 * abs(t_next):
                     self._drift_to(self.out_times[0])
                     self._snapshot(self.out_times.pop(0))
                 t_step = wallclock.perf_counter()
-                dt, n_upd = self.advance()
+                dt, n_upd = self.advance(ti_next)
                 t_now = tl.time(self.ti_current)
                 bins = self.particles.time_bin
                 if self._stop is None and self._time_limit_reached():
