@@ -28,20 +28,32 @@ def _sod(scheme: str, resolution: int, out: Path) -> Simulation:
     return Simulation(scene, out, overwrite=True, progress=False)
 
 
-def time_steps(sim: Simulation, steps: int) -> dict:
-    """Median wall time per step and per loop over `steps` global steps after start-up."""
-    sim.initialise()
-    per_step, parts = [], {k: [] for k in sim.timers}
+def time_steps(make_sim, steps: int, threads: list) -> dict:
+    """Median wall time per step and per loop, and particle-updates per second (all updates over
+    all the time), at each thread count, over `steps` steps after start-up. Each thread count
+    has its own copy of the run (make_sim(nt) builds it); the copies take turns step by step, so
+    each count times the same steps under the same machine load."""
+    sims = {}
+    for nt in threads:
+        set_num_threads(nt)
+        sims[nt] = make_sim(nt)
+        sims[nt].initialise()
+    per_step = {nt: [] for nt in threads}
+    updates = {nt: 0 for nt in threads}
+    parts = {nt: {k: [] for k in sims[nt].timers} for nt in threads}
     for _ in range(steps):
-        before = dict(sim.timers)
-        t0 = time.perf_counter()
-        sim.advance()
-        per_step.append(time.perf_counter() - t0)
-        for k in parts:
-            parts[k].append(sim.timers[k] - before[k])
-    step = statistics.median(per_step)
-    return {"n": sim.particles.n, "step": step, "updates_per_s": sim.particles.n / step,
-            **{k: statistics.median(v) for k, v in parts.items()}}
+        for nt, sim in sims.items():
+            set_num_threads(nt)
+            before = dict(sim.timers)
+            t0 = time.perf_counter()
+            _, n_active = sim.advance()
+            per_step[nt].append(time.perf_counter() - t0)
+            updates[nt] += n_active
+            for k in parts[nt]:
+                parts[nt][k].append(sim.timers[k] - before[k])
+    return {nt: {"n": sims[nt].particles.n, "step": statistics.median(per_step[nt]),
+                 "total": sum(per_step[nt]), "updates_per_s": updates[nt] / sum(per_step[nt]),
+                 **{k: statistics.median(v) for k, v in parts[nt].items()}} for nt in threads}
 
 
 def neighbour_search(sim: Simulation, repeats: int = 3) -> dict:
@@ -84,7 +96,8 @@ def bench_command(args) -> int:
     threads = [int(t) for t in args.threads.split(",") if t] if has_openmp() else [1]
     lines = ["# sph bench", "",
              f"3D Sod (BCC lattices, {SCENE.name}, the scene's individual time-steps with the limiter), "
-             f"median of {args.steps} steps after start-up.", "",
+             f"median of {args.steps} steps after start-up; each thread count runs its own copy of the "
+             f"scene, the copies taking turns step by step.", "",
              "| scheme | resolution | particles | threads | step [s] | updates/s | tree [s] | density [s] | gradient [s] | force [s] | other [s] |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     print("\n".join(lines), flush=True)
@@ -92,19 +105,19 @@ def bench_command(args) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for scheme in schemes:
             for res in resolutions:
-                for nt in threads:
-                    set_num_threads(nt)
-                    r = time_steps(_sod(scheme, res, Path(tmp)), args.steps)
+                timed_runs = time_steps(lambda nt: _sod(scheme, res, Path(tmp) / f"threads{nt}"),
+                                        args.steps, threads)
+                for nt, r in timed_runs.items():
                     results[(scheme, res, nt)] = r
                     line = (f"| {scheme} | {res} | {r['n']} | {nt} | {r['step']:.3f} | {r['updates_per_s']:.3g} | "
                             f"{r['tree']:.3f} | {r['density']:.3f} | {r['gradient']:.3f} | {r['force']:.3f} | {r['other']:.3f} |")
                     lines.append(line)
                     print(line, flush=True)
-        extra = ["", "Parallel speed-up (same run, 2 threads / 1 thread):", ""]
+        extra = ["", "Parallel speed-up (the same steps, wall time on 1 thread / on N threads):", ""]
         for (scheme, res, nt), r in results.items():
             base = results.get((scheme, res, 1))
             if nt > 1 and base:
-                extra.append(f"- {scheme} resolution {res}: {nt} threads {base['step'] / r['step']:.2f}x")
+                extra.append(f"- {scheme} resolution {res}: {nt} threads {base['total'] / r['total']:.2f}x")
         cost = {}
         for (scheme, res, nt), r in results.items():
             if nt == 1:

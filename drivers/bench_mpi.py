@@ -1,7 +1,8 @@
 """`sph bench --mpi`: the 3D Sedov blast on 1, 2 and 4 MPI ranks (one OpenMP thread each).
 
-Each configuration runs `--repeats` times in its own `mpiexec` (1 rank: the serial driver, no MPI),
-one after another so that the ratios are measured side by side; the table gives medians. Columns:
+Each configuration runs `--repeats` times in its own `mpiexec` (1 rank: the serial driver, no MPI);
+the rank counts take turns (1, 2, 4, 1, 2, 4, ...) so that the ratios are measured side by side
+under the same machine load; the table gives medians. Columns:
 time per step, speed-up over one rank, the communication share (time inside MPI calls, waiting
 included, over the wall time, mean over ranks) and the load imbalance (largest over mean of the
 ranks' hydro-loop times, minus 1).
@@ -56,23 +57,27 @@ def mpi_bench_command(args) -> int:
         return 2
     lines = ["# sph bench --mpi", "",
              f"3D Sedov ({SEDOV.name}, resolution {args.mpi_resolution}, individual time-steps) to "
-             f"t = {args.mpi_time_end}, one OpenMP thread per rank, median of {args.repeats} runs.", "",
+             f"t = {args.mpi_time_end}, one OpenMP thread per rank, median of {args.repeats} runs "
+             f"(the rank counts taking turns).", "",
              "| scheme | ranks | particles | steps | wall [s] | time/step [ms] | speed-up | communication | imbalance |",
              "|---|---|---|---|---|---|---|---|---|"]
     print("\n".join(lines), flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         for scheme in schemes:
             base = None
+            runs = {k: [] for k in ranks}
+            for i in range(args.repeats):          # rank counts take turns: the same machine load
+                for k in ranks:
+                    runs[k].append(run_once(scheme, k, args.mpi_resolution, args.mpi_time_end,
+                                            Path(tmp) / f"{scheme}_{k}_{i}"))
             for k in ranks:
-                runs = [run_once(scheme, k, args.mpi_resolution, args.mpi_time_end, Path(tmp) / f"{scheme}_{k}_{i}")
-                        for i in range(args.repeats)]
-                wall = statistics.median(r["wall_time"] for r in runs)
-                comm = statistics.median(shares(r)[0] for r in runs)
-                imbalance = statistics.median(shares(r)[1] for r in runs)
-                steps = runs[0]["steps"]
+                wall = statistics.median(r["wall_time"] for r in runs[k])
+                comm = statistics.median(shares(r)[0] for r in runs[k])
+                imbalance = statistics.median(shares(r)[1] for r in runs[k])
+                steps = runs[k][0]["steps"]
                 base = wall if k == 1 else base
                 speedup = f"{base / wall:.2f}x" if base else "-"
-                line = (f"| {scheme} | {k} | {runs[0]['n_particles']} | {steps} | {wall:.2f} | "
+                line = (f"| {scheme} | {k} | {runs[k][0]['n_particles']} | {steps} | {wall:.2f} | "
                         f"{1e3 * wall / steps:.1f} | {speedup} | {100 * comm:.0f}% | {100 * imbalance:.0f}% |")
                 lines.append(line)
                 print(line, flush=True)

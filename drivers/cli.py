@@ -32,6 +32,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="stop with a restart file after this much wall-clock time")
     run.add_argument("--check", action="store_true",
                      help="check the invariants (finite fields, floors, h range, box) every step")
+    run.add_argument("--halo-margin", type=float, default=1.25, metavar="F",
+                     help="under MPI: the factor on smoothing-length supports within which copies of "
+                          "other ranks' particles are kept (doubled for a step whose h iteration "
+                          "outgrows it; default 1.25)")
     run.add_argument("--check-ids", action="store_true",
                      help="under MPI: check every step that each particle lives on exactly one rank")
     run.add_argument("--summary-json", metavar="FILE",
@@ -87,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--schemes", default="traditional,sphenix,anarchy-pe", help="comma-separated scheme names")
     bench.add_argument("--resolutions", default="32,64", help="3D Sod resolutions (particles per tile side)")
     bench.add_argument("--threads", default="1,2", help="comma-separated thread counts")
-    bench.add_argument("--steps", type=int, default=5, help="timed steps per configuration")
+    bench.add_argument("--steps", type=int, default=9, help="timed steps per configuration")
     bench.add_argument("--sedov-resolution", type=int, default=32, help="3D Sedov resolution for the "
                        "individual vs global time-step comparison")
     bench.add_argument("--output", help="also write the report (Markdown) to this file")
@@ -97,7 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--ranks", default="1,2,4", help="with --mpi: comma-separated rank counts")
     bench.add_argument("--mpi-resolution", type=int, default=48, help="with --mpi: 3D Sedov resolution")
     bench.add_argument("--mpi-time-end", type=float, default=0.02, help="with --mpi: end time of the runs")
-    bench.add_argument("--repeats", type=int, default=3, help="with --mpi: runs per configuration (median)")
+    bench.add_argument("--repeats", type=int, default=5, help="with --mpi: runs per configuration (median)")
     return parser
 
 

@@ -43,7 +43,7 @@ from sphcore.run_errors import RunError
 from sphcore.simulation import RESORT_DRIFT_FRACTION
 
 #: Particles per box in the domain summaries a rank sends the others.
-BOX_CHUNK = 64
+BOX_CHUNK = 16
 
 
 class RowLayout:
@@ -270,15 +270,11 @@ class MPIDomain:
                 x_hi = self.max(float(p.x[:, k].max()) if p.n else -np.inf)
                 lo[k], span[k] = x_lo, max(x_hi - x_lo, 1e-300)
         keys = morton_keys(p.x, lo, span, p.dim)
-        work = self.comm.allgather((self.work, self.updates))
-        times = [w for w, _ in work]
-        if self.splits is None or max(times) > (1 + self.imbalance_threshold) * max(np.mean(times), 1e-300):
-            # a particle's expected work: how often it is active (2^-bin), times what an update
-            # cost on its rank since the last partition (relative to the mean over ranks)
-            costs = [w / u for w, u in work if u > 0]
-            cost = self.work / self.updates / np.mean(costs) if self.updates > 0 and costs else 1.0
-            self.splits = self._split(keys, cost * np.ldexp(1.0, -p.time_bin.astype(np.int64)))
-            self.work, self.updates = 0.0, 0
+        updates = self.comm.allgather(self.updates)
+        if self.splits is None or max(updates) > (1 + self.imbalance_threshold) * max(np.mean(updates), 1e-300):
+            # a particle's expected work: how often it is active (2^-bin)
+            self.splits = self._split(keys, np.ldexp(1.0, -p.time_bin.astype(np.int64)))
+            self.updates = 0
             self._timers["repartitions"] += 1
         dest = np.searchsorted(self.splits, keys, side="right")
         layout = RowLayout.of(p, [("sort_key", np.uint64, 1)])
@@ -366,9 +362,11 @@ class MPIDomain:
         self._timers["halo_particles"] += len(received)
 
     # -- the integrator's hooks ------------------------------------------------------------------
-    def drift(self, sim, dt: float) -> None:
-        """Drift the whole view (own particles and copies) by dt."""
-        self.view.hydro.drift(dt)
+    def drift(self, sim, dt: float) -> float:
+        """Drift the whole view (own particles and copies) by dt; returns the largest |v_full|^2
+        of the own particles."""
+        v = self.view
+        return v.hydro.drift(dt, v.start, v.start + sim.particles.n)
 
     def touch(self, idx) -> None:
         """Own particles idx changed outside the loops: refresh their copies before the next loops."""
@@ -379,14 +377,14 @@ class MPIDomain:
         """Run the stages on this rank's active particles in its view (see the module doc)."""
         self._send_changed(self._touched)
         self._touched[:] = False
-        own = sim.particles
-        saved = {name: own[name][active].copy() for name in own.field_names()}
+        v = self.view
+        act = (v.start + np.asarray(active, dtype=np.int64))
+        saved = np.empty((act.size, v.layout.row_bytes), dtype=np.uint8)
+        pack_rows(v.columns, act, saved)                  # to restore them for a retry
         while not self._run_stages(sim, active, stages):
-            own = sim.particles
-            for name, values in saved.items():
-                own[name][active] = values
+            unpack_rows(self.view.columns, self.view.start + np.asarray(active, dtype=np.int64), saved)
             self._timers["halo_retries"] += 1
-            self._build_view(sim, own, sim.tree_keys, 2.0 * self.view.margin)
+            self._build_view(sim, sim.particles, sim.tree_keys, 2.0 * self.view.margin)
         self._touched[active] = True
         if "convert" in stages:
             self._touched[:] = True

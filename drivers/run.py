@@ -66,7 +66,11 @@ def _run_mpi(args) -> int:
                   "--check-ids checks the decomposition)", file=sys.stderr)
         return 2
     try:
-        return _run(args, MPIDomain(comm, check_ids=args.check_ids))
+        if not args.halo_margin >= 1.0:
+            if comm.rank == 0:
+                print(f"sph: error: --halo-margin must be at least 1, got {args.halo_margin}", file=sys.stderr)
+            return 2
+        return _run(args, MPIDomain(comm, check_ids=args.check_ids, halo_margin=args.halo_margin))
     except BaseException as exc:       # noqa: B902 -- every failure must stop every rank
         if comm.rank != 0:
             time.sleep(1.0)            # an error all ranks share is reported by rank 0 alone
@@ -76,6 +80,7 @@ def _run_mpi(args) -> int:
             message = f"{exc}" if isinstance(exc, USER_ERRORS) else f"{type(exc).__name__}: {exc}"
             code = 2 if isinstance(exc, USER_ERRORS) else 1
         print(f"sph: error on rank {comm.rank} of {comm.size}: {message}", file=sys.stderr, flush=True)
+        time.sleep(0.5)                # let mpiexec forward the message before the abort kills its pipes
         comm.Abort(code)
         return code
 

@@ -57,9 +57,9 @@ class SerialDomain:
         p.reorder(perm)
         sim.tree = Tree(p.x, sim.kernel.gamma * p.h, sim.tree_keys, p.box_size, p.periodic)
 
-    def drift(self, sim, dt: float) -> None:
-        """Drift every particle by dt [internal time]."""
-        sim.hydro.drift(dt)
+    def drift(self, sim, dt: float) -> float:
+        """Drift every particle by dt [internal time]; returns the largest |v_full|^2 of them."""
+        return sim.hydro.drift(dt)
 
     def touch(self, idx) -> None:
         """Particles idx changed outside the hydro loops (under MPI their copies on other ranks

@@ -96,8 +96,10 @@ class BoundScheme:
     def force(self, tree, active):
         self._mod.force(self._state, tree, active)
 
-    def drift(self, dt: float):
-        self._mod.drift(self._state, dt)
+    def drift(self, dt: float, first: int = 0, last: int = -1) -> float:
+        """Drift every particle by dt; returns the largest |v_full|^2 [internal units] of
+        particles first..last-1 (last = -1: to the end)."""
+        return self._mod.drift(self._state, dt, first, last)
 
     def kick(self, active, dt: float):
         self._mod.kick(self._state, active, dt)

@@ -226,10 +226,8 @@ class Simulation:
     def _drift_to(self, t: float):
         dt = t - self.t_drifted
         if dt > 0:
-            v = self.particles.v_full
-            v2_max = float(np.max(np.einsum("ij,ij->i", v, v))) if len(v) else 0.0
+            v2_max = self.domain.drift(self, dt)      # largest |v_full|^2, which the drift keeps
             self.drift_since_sort += dt * float(np.sqrt(self.domain.max(v2_max)))
-            self.domain.drift(self, dt)
             self.t_drifted = t
 
     def _kick(self, idx, ticks):
@@ -397,7 +395,9 @@ class Simulation:
 
     def next_step_end(self) -> int:
         """ti_end_min: the earliest end of any particle's current step."""
-        dti = dti_of_bin(self.particles.time_bin)
+        bins = self.particles.time_bin
+        present = np.flatnonzero(np.bincount(bins, minlength=1)) if bins.size else []
+        dti = dti_of_bin(present)                  # the distinct bins decide it
         local = int(((self.ti_current // dti + 1) * dti).min()) if dti.size else MAX_NR_TIMESTEPS
         return self.domain.min(local)
 
@@ -413,12 +413,12 @@ class Simulation:
         if self.drift_since_sort > RESORT_DRIFT_FRACTION * h_min:
             self._sort_and_build_tree()
         p = self.particles
-        dti = dti_of_bin(p.time_bin)
-        active = np.flatnonzero(ti_next % dti == 0).astype(np.int32)
+        active = np.flatnonzero(p.time_bin <= max_active_bin(ti_next)).astype(np.int32)
+        dti = dti_of_bin(p.time_bin[active])
         self._hydro_loops(active)
         t0 = wallclock.perf_counter()
         self._after_force(active)
-        self._kick(active, dti[active] // 2)
+        self._kick(active, dti // 2)
         self.hydro.reset_predicted(active)
         dt = (ti_next - self.ti_current) * tl.time_base
         t_prev = tl.time(self.ti_current)
@@ -556,14 +556,16 @@ class Simulation:
                 bins = self.particles.time_bin
                 if self._stop is None and self._time_limit_reached():
                     self._stop = "time limit"
-                bin_min, bin_max, n_upd, self._stop = domain.step_summary(
+                # every rank decides from the same summary: a signal arriving after it waits a step
+                bin_min, bin_max, n_upd, stop = domain.step_summary(
                     int(bins.min()) if bins.size else 127, int(bins.max()) if bins.size else 0, n_upd, self._stop)
                 domain.check_ids(self)
                 steps_file.write(self.step, t_now, dt, bin_min, bin_max, n_upd,
                                  1e3 * (wallclock.perf_counter() - t_step))
                 self._outputs(t_now, stats_file)
                 bar.advance(dt, self.step, self.updates * domain.size / max(self.wall_time(), 1e-9))
-                if self._stop is not None:
+                if stop is not None:
+                    self._stop = stop
                     if restarts and self.ti_current < MAX_NR_TIMESTEPS:
                         self.write_restart()
                     stopped = self._stop

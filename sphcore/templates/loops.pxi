@@ -494,15 +494,27 @@ def force(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
 # ------------------------------------------------------------------------------------------------
 # Per-particle operations of the integrator
 
-def drift(SchemeState state, double dt):
+def drift(SchemeState state, double dt, int first=0, int last=-1):
     """Drift every particle by dt: x += v_full dt, v += a dt, the scheme's predictions; positions
-    on periodic axes are wrapped back into [0, L) (a drift moves a particle less than one box)."""
+    on periodic axes are wrapped back into [0, L) (a drift moves a particle less than one box).
+    Returns the largest |v_full|^2 of particles first..last-1 (last = -1: to the end), which the
+    drift leaves unchanged."""
     cdef Ctx* x = &state.x
     cdef CoreFields* c = &x.c
-    cdef int i, k
-    cdef double L, xk
-    with nogil:
+    cdef int i, k, tid
+    cdef double L, xk, v2
+    if last < 0:
+        last = c.n
+    v2_max = np.zeros(max_threads())
+    cdef double[::1] vm = v2_max
+    with nogil, parallel():
+        tid = threadid()
         for i in prange(c.n, schedule="static"):
+            if first <= i < last:
+                v2 = c.v_full[3 * i] * c.v_full[3 * i] + c.v_full[3 * i + 1] * c.v_full[3 * i + 1] \
+                    + c.v_full[3 * i + 2] * c.v_full[3 * i + 2]
+                if v2 > vm[tid]:
+                    vm[tid] = v2
             for k in range(3):
                 xk = c.x[3 * i + k] + c.v_full[3 * i + k] * dt
                 if c.periodic[k]:
@@ -518,6 +530,7 @@ def drift(SchemeState state, double dt):
             scheme_predict_extra(x, i, dt)
             if c.h[i] > x.cp.h_max:          # the drift may not carry h past h_max
                 c.h[i] = x.cp.h_max
+    return float(v2_max.max())
 
 
 def kick(SchemeState state, cnp.ndarray[int, ndim=1] active, cnp.ndarray[double, ndim=1] dt):

@@ -52,7 +52,7 @@ def assert_identical(serial, parallel):
         assert np.array_equal(a[name], b[name]), f"{name} differs from the serial run"
 
 
-def run_pair(tmp_path, config, scheme, ranks, snapshot, *sets):
+def run_pair(tmp_path, config, scheme, ranks, snapshot, *sets, mpi_args=()):
     overrides = [x for s in sets for x in ("--set", s)]
     serial = tmp_path / f"{scheme}_serial"
     if not (serial / snapshot).exists():
@@ -60,7 +60,7 @@ def run_pair(tmp_path, config, scheme, ranks, snapshot, *sets):
         assert done.returncode == 0, done.stderr
     out = tmp_path / f"{scheme}_{ranks}"
     done = sph(["run", f"configs/{config}", "--scheme", scheme, "--output-dir", str(out), "--check-ids",
-                "--summary-json", str(out / "summary.json"), *overrides], ranks=ranks)
+                "--summary-json", str(out / "summary.json"), *mpi_args, *overrides], ranks=ranks)
     assert done.returncode == 0, done.stderr
     assert_identical(serial / snapshot, out / snapshot)
     return json.loads((out / "summary.json").read_text())
@@ -88,6 +88,16 @@ def test_sod_3d_matches_serial(tmp_path_factory, scheme, ranks):
                        "InitialConditions:resolution=16", "TimeIntegration:time_end=0.1",
                        "Snapshots:delta_time=0.1")
     assert sum(r["migrated"] for r in summary["rank_timers"]) > 0
+
+
+def test_a_view_too_thin_is_widened_and_the_step_redone(tmp_path):
+    """--halo-margin 1 leaves no room for h to grow: after a density loop whose h iteration
+    outgrew the view, every rank restores its active particles, rebuilds its view with twice the
+    margin and redoes the step. The result is still the serial one."""
+    summary = run_pair(tmp_path, "sedov_3d.yml", "traditional", 2, "sedov_0002.hdf5",
+                       "InitialConditions:resolution=16", "TimeIntegration:time_end=0.02",
+                       mpi_args=("--halo-margin", "1"))
+    assert sum(r["halo_retries"] for r in summary["rank_timers"]) > 0
 
 
 def test_feedback_and_limiter_match_serial(tmp_path):
