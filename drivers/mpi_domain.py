@@ -4,13 +4,13 @@ Ranks own contiguous ranges of the Morton curve, chosen so that each range carri
 expected work (particles weighted by how often their time-step bin makes them active). At every
 re-sort (after drifts, when the integrator re-orders the particles) the keys are recomputed and
 particles whose key left their rank's range migrate; the ranges themselves are recomputed when the
-work measured since the last partition is imbalanced by more than `imbalance_threshold`.
+particle-updates since the last partition are imbalanced by more than `imbalance_threshold`.
 
 At every re-sort each rank also builds its *local view*: its own particles plus copies of every
-remote particle that any of its particles may interact with before the next re-sort, namely those
-within `halo_margin` x H + `allowance` of its particles (gather loops) or of whose own support
-enlarged so (the symmetric force loop); the allowance covers the drift of two particles towards
-each other until the next re-sort. The view is kept in the serial (key, id) order. The own
+remote particle that any of its particles may interact with before the next re-sort: those within
+`halo_margin` x H_i + allowance of one of its particles i (gather loops), or with one of its
+particles within their own `halo_margin` x H_j + allowance (the symmetric force loop). The
+allowance covers the drift of two particles towards each other until the next re-sort. The view is kept in the serial (key, id) order. The own
 particles form one contiguous block of it (the ranges of the curve are contiguous), so the
 integrator's particle set *is* that block: loops, kicks and time-steps write the view directly.
 
@@ -28,8 +28,6 @@ Snapshots are gathered to rank 0, which writes one file that reads as a serial s
 conditions are read by every rank for its own slice only. Restart files are not written under MPI.
 """
 from __future__ import annotations
-
-import time
 
 import numpy as np
 from mpi4py import MPI
@@ -116,7 +114,7 @@ class MPIDomain:
 
     comm                 an mpi4py communicator
     check_ids            debug mode: every step, check that each particle id lives on exactly one rank
-    imbalance_threshold  repartition at a re-sort when the ranks' hydro-loop times since the last
+    imbalance_threshold  repartition at a re-sort when the ranks' particle-updates since the last
                          partition exceed 1 + this times their mean
     halo_margin          factor on supports when choosing halo particles (doubled on a miss)
     """
@@ -133,7 +131,6 @@ class MPIDomain:
         self.halo_margin = halo_margin
         self.splits = None            # (size - 1,) uint64: rank r owns keys in [splits[r-1], splits[r])
         self.updates = 0              # particle-updates since the last partition
-        self.work = 0.0               # seconds in the hydro loops since the last partition
         self.view = None              # the LocalView, built at every re-sort
         self._touched = None          # own particles changed outside the loops since the last loops
         self._timers = {"communication": 0.0, "halo_particles": 0, "halo_retries": 0,
@@ -404,22 +401,16 @@ class MPIDomain:
             if stage == "density":
                 h_seen = np.zeros(m.n)
                 if act.size:
-                    self._stage(sim, act, stage, h_seen)
+                    sim.run_stage(v.hydro, v.tree, act, stage, h_seen)
                 gathered = np.all(gamma * h_seen[act] + drift <= v.box_reach[active])
                 exported = np.all(gamma * sim.particles.h + drift <= v.reach)
                 if not self.min(bool(gathered and exported)):
                     return False
             elif act.size:
-                self._stage(sim, act, stage)
+                sim.run_stage(v.hydro, v.tree, act, stage)
             if k < len(stages) - 1:
                 self._send_changed(is_active)
         return True
-
-    def _stage(self, sim, act, stage, h_seen=None) -> None:
-        """One stage in the view for the active view indices act; its time counts as work."""
-        t0 = time.perf_counter()
-        sim.run_stage(self.view.hydro, self.view.tree, act, stage, h_seen)
-        self.work += time.perf_counter() - t0
 
     # -- time-step limiter, feedback targets, outputs, checks ------------------------------------
     def limiter_marks(self, sim, markers) -> np.ndarray:
