@@ -100,8 +100,7 @@ cdef int gradient_pass(Ctx* x, const TreeData* t, const int* groups, int n_group
 def gradient(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
     """Gradient loop for the active particles, then their prepare_force hook."""
     cdef Ctx* x = &state.x
-    flags = np.zeros(x.c.n, dtype=np.uint8)
-    flags[active] = 1
+    flags = state.flags
     cdef unsigned char[::1] fl = flags
     cdef int[::1] act = active
     cdef int[::1] groups = active_groups(tree, active)
@@ -114,10 +113,15 @@ def gradient(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
     if not (lists.valid and lists.n == x.c.n
             and memcmp(lists.x_copy, x.c.x, 3 * x.c.n * sizeof(double)) == 0):
         lists = NULL
+    flags[active] = 1
+    try:
+        with nogil:
+            if gradient_pass(x, &tree.data, &groups[0], groups.shape[0], &fl[0], lists) != 0:
+                with gil:
+                    raise MemoryError("gradient loop: out of memory for neighbour candidates")
+    finally:
+        flags[active] = 0
     with nogil:
-        if gradient_pass(x, &tree.data, &groups[0], groups.shape[0], &fl[0], lists) != 0:
-            with gil:
-                raise MemoryError("gradient loop: out of memory for neighbour candidates")
         for k in prange(act.shape[0], schedule="static"):
             scheme_prepare_force(x, act[k])
 

@@ -114,7 +114,7 @@ cdef int density_lists_start(DensityLists* d, int n, int n_threads) noexcept nog
         d.n = n
     for k in range(d.n_arenas):
         d.arenas[k].size = 0
-    for k in range(n):
+    for k in prange(n, schedule="static"):
         d.H[k] = NAN
     d.valid = 0
     return 0
@@ -148,6 +148,11 @@ cdef class SchemeState:
     cdef DensityLists lists
     cdef readonly object particles
     cdef readonly object kernel
+    # per-particle scratch of the loops, kept between calls so that a call costs what its active
+    # particles need: flags all zero between calls; left/right are read for active particles only
+    cdef object flags
+    cdef object left
+    cdef object right
 
     def __cinit__(self):
         self.lists.arenas = NULL
@@ -170,6 +175,9 @@ cdef class SchemeState:
                               f"the installed core is ABI {core_abi_version()}: rebuild the plugin")
         self.particles = particles
         self.kernel = kernel
+        self.flags = np.zeros(particles.n, dtype=np.uint8)
+        self.left = np.zeros(particles.n)
+        self.right = np.zeros(particles.n)
         fill_core_fields(&self.x.c, particles, gamma)
         self.x.k = kernel.k
         self.x.cp.eta_d = kernel.k.eta_d
@@ -367,12 +375,20 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, h_see
     RuntimeError naming the particles that did not converge. `h_seen` (optional float array over
     all particles) receives, for the active ones, the largest h at which their sums were taken
     (an MPI rank checks with it that its halo covered every iteration)."""
+    pending_arr, left_arr, right_arr = state.flags, state.left, state.right
+    pending_arr[active] = 1
+    try:
+        return _density(state, tree, active, h_seen, pending_arr, left_arr, right_arr)
+    finally:
+        pending_arr[active] = 0
+
+
+cdef int _density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, h_seen, pending_arr,
+                  left_arr, right_arr) except -1:
     cdef Ctx* x = &state.x
     cdef int n = x.c.n, n_act = active.shape[0], k
-    pending_arr = np.zeros(n, dtype=np.uint8)
-    pending_arr[active] = 1
-    left_arr = np.zeros(n)
-    right_arr = np.full(n, x.cp.h_max)
+    left_arr[active] = 0.0
+    right_arr[active] = x.cp.h_max
     cdef unsigned char[::1] pending = pending_arr
     cdef double[::1] left = left_arr, right = right_arr
     cdef int[::1] act = active
@@ -384,7 +400,7 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, h_see
         if density_lists_start(lists, n, max_threads()) != 0:
             lists = NULL
     cdef int passes = 0
-    todo = np.flatnonzero(pending_arr)
+    todo = active if np.all(active[1:] > active[:-1]) else np.unique(active)
     h_arr = state.particles.h
     if h_seen is not None:
         h_seen[todo] = h_arr[todo]
@@ -396,7 +412,7 @@ def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, h_see
                 with gil:
                     raise MemoryError("density loop: out of memory for neighbour candidates")
         passes += 1
-        todo = np.flatnonzero(pending_arr)
+        todo = todo[pending_arr[todo] != 0]
         if h_seen is not None:
             h_seen[todo] = np.maximum(h_seen[todo], h_arr[todo])
     if todo.size:
@@ -463,9 +479,13 @@ cdef int force_pass(Ctx* x, const TreeData* t, const int* groups, int n_groups,
 
 
 cdef object active_groups(Tree tree, active):
-    """Sorted query-group numbers holding at least one of the given particles."""
+    """Sorted query-group numbers holding at least one of the given particles (linear time when
+    the particles come in tree order, as the integrator gives them: groups are index ranges)."""
     group_of = np.asarray(<int[:tree.data.n]> tree.data.group_of)
-    return np.unique(group_of[active]).astype(np.int32)
+    g = group_of[active]
+    if g.size > 1 and np.all(g[1:] >= g[:-1]):
+        return np.ascontiguousarray(g[np.concatenate(([True], g[1:] != g[:-1]))], dtype=np.int32)
+    return np.unique(g).astype(np.int32)
 
 
 def refit(SchemeState state, Tree tree):
@@ -477,18 +497,20 @@ def refit(SchemeState state, Tree tree):
 def force(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
     """Force loop for the active particles (refits the tree to the converged H first)."""
     cdef Ctx* x = &state.x
-    cdef int n = x.c.n
-    flags = np.zeros(n, dtype=np.uint8)
-    flags[active] = 1
-    cdef unsigned char[::1] fl = flags
     cdef int[::1] leaves = active_groups(tree, active)
     if leaves.shape[0] == 0:
         return
+    flags = state.flags
+    cdef unsigned char[::1] fl = flags
     refit(state, tree)
-    with nogil:
-        if force_pass(x, &tree.data, &leaves[0], leaves.shape[0], &fl[0]) != 0:
-            with gil:
-                raise MemoryError("force loop: out of memory for neighbour candidates")
+    flags[active] = 1
+    try:
+        with nogil:
+            if force_pass(x, &tree.data, &leaves[0], leaves.shape[0], &fl[0]) != 0:
+                with gil:
+                    raise MemoryError("force loop: out of memory for neighbour candidates")
+    finally:
+        flags[active] = 0
 
 
 # ------------------------------------------------------------------------------------------------
