@@ -4,6 +4,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from sphcore.domain import DEFAULT_HALO_MARGIN
+
 
 def _add_scene_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", help="YAML scene file (SWIFT parameter-file sections)")
@@ -32,10 +34,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="stop with a restart file after this much wall-clock time")
     run.add_argument("--check", action="store_true",
                      help="check the invariants (finite fields, floors, h range, box) every step")
-    run.add_argument("--halo-margin", type=float, default=1.25, metavar="F",
+    run.add_argument("--halo-margin", type=float, default=DEFAULT_HALO_MARGIN, metavar="F",
                      help="under MPI: the factor on smoothing-length supports within which copies of "
                           "other ranks' particles are kept (doubled for a step whose h iteration "
-                          "outgrows it; default 1.25)")
+                          f"outgrows it; default {DEFAULT_HALO_MARGIN})")
     run.add_argument("--check-ids", action="store_true",
                      help="under MPI: check every step that each particle lives on exactly one rank")
     run.add_argument("--summary-json", metavar="FILE",

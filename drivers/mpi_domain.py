@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from mpi4py import MPI
 
-from sphcore.domain import distance2, timed
+from sphcore.domain import DEFAULT_HALO_MARGIN, distance2, timed
 from sphcore.initial_conditions import InitialConditionsError
 from sphcore.neighbours import (Tree, curve_order, limiter_marks, morton_frame, morton_keys,
                                 tree_points_near_boxes)
@@ -122,7 +122,7 @@ class MPIDomain:
     supports_restarts = False
 
     def __init__(self, comm, *, check_ids: bool = False, imbalance_threshold: float = 0.05,
-                 halo_margin: float = 1.25):
+                 halo_margin: float = DEFAULT_HALO_MARGIN):
         self.comm = comm
         self.rank, self.size = comm.rank, comm.size
         self.is_root = self.rank == 0

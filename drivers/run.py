@@ -9,6 +9,7 @@ import warnings
 from pathlib import Path
 
 from sphcore.config import ConfigWarning, load_scene
+from sphcore.domain import DEFAULT_HALO_MARGIN
 from sphcore.problems import get_problem
 from sphcore.scheme import get_scheme, registry
 
@@ -47,6 +48,8 @@ def run_command(args) -> int:
         return _run_mpi(args)
     if args.check_ids:
         print("sph: note: --check-ids only checks something under MPI", file=sys.stderr)
+    if args.halo_margin != DEFAULT_HALO_MARGIN:
+        print("sph: note: --halo-margin only matters under MPI", file=sys.stderr)
     return _run(args)
 
 

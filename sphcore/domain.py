@@ -15,6 +15,9 @@ import numpy as np
 
 from .neighbours import Tree, limiter_marks, morton_order
 
+#: Under MPI, the factor on supports within which copies of other ranks' particles are kept.
+DEFAULT_HALO_MARGIN = 1.25
+
 #: The stages `Domain.loops` runs, as names of the bound scheme's loops (`convert` is SWIFT's
 #: convert_quantities, run once after the first density pass).
 STAGES = ("density", "convert", "gradient", "force")
