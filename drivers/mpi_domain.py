@@ -91,10 +91,9 @@ class LocalView:
     """A rank's own particles and the copies of remote particles they may meet before the next
     re-sort, in the serial (key, id) order."""
 
-    def __init__(self, particles, keys, start, hydro, tree, exports, halo_slots, reach, box_reach,
+    def __init__(self, particles, start, hydro, tree, exports, halo_slots, reach, box_reach,
                  margin, drift0):
         self.particles = particles      # ParticleSet of the view
-        self.keys = keys                # their Morton keys
         self.start = start              # own particles are the block [start, start + n_own)
         self.hydro = hydro              # the scheme bound to the view
         self.tree = tree                # tree over the view
@@ -353,7 +352,7 @@ class MPIDomain:
         hydro = sim.scheme.bind(full, sim.kernel, sim.core_params, sim.hydro.params, sim.gamma)
         tree = Tree(full.x, gamma * full.h, all_keys[perm], full.box_size, full.periodic)
         _, _, R = boxes[self.rank]
-        self.view = LocalView(full, all_keys[perm], start, hydro, tree, exports, halo_slots, reach,
+        self.view = LocalView(full, start, hydro, tree, exports, halo_slots, reach,
                               np.repeat(R, BOX_CHUNK)[:n_own], margin, sim.drift_since_sort)
         self._touched = np.zeros(n_own, dtype=bool)
         self._timers["halo_particles"] += len(received)

@@ -445,6 +445,34 @@ cdef void _group_pairs(const TreeData* t, int li, double[:, ::1] x, double[::1] 
     candidates_free(&cand)
 
 
+cdef int leaves_near_box(const TreeData* t, const double* lo, const double* hi, double reach,
+                         double hmax_factor, double hmax_add, int t0, int t1, int* out) noexcept nogil:
+    """The leaves holding particles of t0..t1-1 whose box is within max(reach, hmax_factor
+    H_max + hmax_add) of the box [lo, hi] (H_max: the node's), in curve order, into `out` (room
+    for every leaf). Returns their number."""
+    cdef int stack[256]
+    cdef int top = 1, n = 0
+    cdef double r
+    cdef const TreeNode* node
+    stack[0] = 0
+    while top > 0:
+        top -= 1
+        node = &t.nodes[stack[top]]
+        if node.start >= t1 or node.start + node.count <= t0:
+            continue
+        r = fmax(reach, hmax_factor * node.hmax + hmax_add)
+        if box_distance2(t, lo, hi, node) >= r * r:
+            continue
+        if node.left >= 0:
+            stack[top] = node.right
+            stack[top + 1] = node.left
+            top += 2
+            continue
+        out[n] = stack[top]
+        n += 1
+    return n
+
+
 def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] bins, markers,
                   marker_bins, int max_delta=2, target_start=None, target_stop=None):
     """Time-step limiter wake-up marks (time_integration.md section 4.1).
@@ -472,8 +500,8 @@ def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] b
     cdef signed char[::1] mb = np.ascontiguousarray(np.asarray(marker_bins, dtype=np.int8)[order])
     cdef signed char[::1] marks = marks_arr
     cdef const TreeNode* node
-    cdef int stack[256]
-    cdef int n_m = mk.shape[0], a = 0, e, q, i, j, k, b, b_min, top
+    cdef int[::1] leaves = np.empty(t.n_leaves, dtype=np.int32)
+    cdef int n_m = mk.shape[0], a = 0, e, q, i, j, k, b, b_min, li, n_near
     cdef double dx, r2, Hg
     cdef double lo[3]
     cdef double hi[3]
@@ -494,20 +522,9 @@ def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] b
                 for k in range(3):
                     lo[k] = fmin(lo[k], x[i, k])
                     hi[k] = fmax(hi[k], x[i, k])
-            stack[0] = 0
-            top = 1
-            while top > 0:           # the leaves within Hg of the group's markers
-                top -= 1
-                node = &t.nodes[stack[top]]
-                if node.start >= t1 or node.start + node.count <= t0:
-                    continue
-                if box_distance2(t, lo, hi, node) >= Hg * Hg:
-                    continue
-                if node.left >= 0:
-                    stack[top] = node.right
-                    stack[top + 1] = node.left
-                    top += 2
-                    continue
+            n_near = leaves_near_box(t, lo, hi, Hg, 0.0, 0.0, t0, t1, &leaves[0])
+            for li in range(n_near):     # the leaves within Hg of the group's markers
+                node = &t.nodes[leaves[li]]
                 for j in range(max(node.start, t0), min(node.start + node.count, t1)):
                     if bins[j] <= b_min + max_delta:
                         continue
@@ -547,7 +564,7 @@ def tree_points_near_boxes(Tree tree, double[:, ::1] x, double[::1] H, double ma
     another as halo: the boxes summarise the receiver's particles, H the sender's supports. The tree
     must be refitted to (x, H). Walks the tree once per box. Returns a uint8 mask."""
     cdef const TreeData* t = &tree.data
-    cdef int n = t.n, nb = lo.shape[0], b, j, top
+    cdef int n = t.n, nb = lo.shape[0], b, j
     mask_arr = np.zeros(n, dtype=np.uint8)
     if n == 0 or nb == 0:
         return mask_arr
@@ -555,23 +572,15 @@ def tree_points_near_boxes(Tree tree, double[:, ::1] x, double[::1] H, double ma
         raise ValueError("tree_points_near_boxes: x and H must hold the tree's particles")
     cdef unsigned char[::1] mask = mask_arr
     cdef const TreeNode* node
-    cdef int stack[256]
+    cdef int[::1] leaves = np.empty(t.n_leaves, dtype=np.int32)
+    cdef int li, n_near
     cdef double r
     with nogil:
         for b in range(nb):
-            stack[0] = 0
-            top = 1
-            while top > 0:
-                top -= 1
-                node = &t.nodes[stack[top]]
-                r = fmax(box_reach[b], margin * node.hmax + allowance)
-                if box_distance2(t, &lo[b, 0], &hi[b, 0], node) >= r * r:
-                    continue
-                if node.left >= 0:
-                    stack[top] = node.right
-                    stack[top + 1] = node.left
-                    top += 2
-                    continue
+            n_near = leaves_near_box(t, &lo[b, 0], &hi[b, 0], box_reach[b], margin, allowance, 0, n,
+                                     &leaves[0])
+            for li in range(n_near):
+                node = &t.nodes[leaves[li]]
                 for j in range(node.start, node.start + node.count):
                     if mask[j]:
                         continue

@@ -69,12 +69,10 @@ class ParticleSet:
         """A set of n particles with the same box and the same declared fields, holding each
         field's initial value (filled=False: uninitialised memory, for a caller that writes every
         field of every particle)."""
-        new = ParticleSet(0 if not filled else n, self.dim, self.box_size, self.periodic)
         if not filled:
-            new.n = int(n)
-            new._arrays = {name: np.empty(spec.shape(n), dtype=spec.dtype) for name, spec in self.specs.items()}
-            new.specs = dict(self.specs)
-            return new
+            return self._over({name: np.empty(spec.shape(n), dtype=spec.dtype)
+                               for name, spec in self.specs.items()}, n)
+        new = ParticleSet(n, self.dim, self.box_size, self.periodic)
         for spec in self.specs.values():
             new.declare(spec)
         return new
@@ -89,10 +87,14 @@ class ParticleSet:
     def view(self, start: int, stop: int) -> "ParticleSet":
         """Particles start..stop-1 as a set sharing this one's memory (a write to either is seen by
         both). Fields declared on the view later are its own."""
+        return self._over({name: arr[start:stop] for name, arr in self._arrays.items()}, stop - start)
+
+    def _over(self, arrays: dict, n: int) -> "ParticleSet":
+        """A set with this one's box and declarations whose fields are `arrays` (n particles)."""
         new = ParticleSet(0, self.dim, self.box_size, self.periodic)
-        new.n = int(stop - start)
+        new.n = int(n)
         new.specs = dict(self.specs)
-        new._arrays = {name: arr[start:stop] for name, arr in self._arrays.items()}
+        new._arrays = arrays
         return new
 
     def reorder(self, perm: np.ndarray) -> None:
