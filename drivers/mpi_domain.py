@@ -203,8 +203,9 @@ class MPIDomain:
         """Send row k of the 2D array `rows` to rank dest[k]; returns the received rows (in source
         rank order, each source's rows in its order) and the slice of them each rank sent."""
         with timed(self._timers, "communication"):
-            order = np.argsort(dest, kind="stable")
-            rows = np.ascontiguousarray(rows[order])
+            if dest.size > 1 and np.any(dest[1:] < dest[:-1]):      # most callers group rows by rank
+                rows = rows[np.argsort(dest, kind="stable")]
+            rows = np.ascontiguousarray(rows)
             row_bytes = rows.shape[1] * rows.dtype.itemsize
             counts = np.bincount(dest, minlength=self.size).astype(np.int64)
             recv_counts = np.empty(self.size, dtype=np.int64)
@@ -333,24 +334,28 @@ class MPIDomain:
         pack_rows(layout.byte_columns(own), sent, rows)
         rows[:, -8:] = keys[sent].view(np.uint8).reshape(-1, 8)
         received, sources = self._alltoallv(rows, dest)
+        # The ranks own consecutive ranges of the curve and each sends its copies in its own
+        # (key, id) order, so the view in curve order is: the copies from lower ranks, the own
+        # particles, the copies from higher ranks.
+        start = sources[self.rank].start            # (a rank sends itself nothing)
         n_own, n = own.n, own.n + len(received)
-        all_keys = np.concatenate([keys, layout.column(received, "sort_key")])
-        perm = curve_order(all_keys, np.concatenate([own.ids, layout.column(received, "ids")]))
-        inv = np.empty(n, dtype=np.int64)
-        inv[perm] = np.arange(n)
-        start = int(inv[0]) if n_own else 0
-        if n_own and not np.array_equal(inv[:n_own], np.arange(start, start + n_own)):
-            raise RunError("MPI decomposition: the own particles are not one block of the curve")
+        slots = np.arange(n, dtype=np.int64)
+        copy_slots = np.concatenate([slots[:start], slots[start + n_own:]])
+        view_keys = np.empty(n, dtype=np.uint64)
+        view_keys[start:start + n_own] = keys
+        view_keys[copy_slots] = layout.column(received, "sort_key")
+        if n > 1 and np.any(view_keys[1:] < view_keys[:-1]):
+            raise RunError("MPI decomposition: the ranks' ranges of the curve overlap")
         full = own.empty_like(n, filled=False)
-        for name in own.field_names():
-            full[name][start:start + n_own] = own[name]
-        unpack_rows(layout.byte_columns(full), inv[n_own:], received)
-        halo_slots = [inv[n_own + s.start:n_own + s.stop] for s in sources]
+        columns = layout.byte_columns(full)
+        copy_rows(layout.byte_columns(own), slots[:n_own], columns, slots[start:start + n_own])
+        unpack_rows(columns, copy_slots, received)
+        halo_slots = [copy_slots[s] for s in sources]
         sim.adopt(full.view(start, start + n_own))
         sim.tree_keys = keys
         sim.tree = None                       # the loops use the view's tree
         hydro = sim.scheme.bind(full, sim.kernel, sim.core_params, sim.hydro.params, sim.gamma)
-        tree = Tree(full.x, gamma * full.h, all_keys[perm], full.box_size, full.periodic)
+        tree = Tree(full.x, gamma * full.h, view_keys, full.box_size, full.periodic)
         _, _, R = boxes[self.rank]
         self.view = LocalView(full, start, hydro, tree, exports, halo_slots, reach,
                               np.repeat(R, BOX_CHUNK)[:n_own], margin, sim.drift_since_sort)
@@ -426,9 +431,8 @@ class MPIDomain:
         slots = np.concatenate([v.start + np.asarray(markers, dtype=np.int64),
                                 self._copy_slots(received[:, 0], sources)])
         bins = np.concatenate([own.time_bin[markers], received[:, 1].astype(np.int8)])
-        H = sim.kernel.gamma * m.h
-        v.tree.refit(m.x, H)
-        marks = limiter_marks(v.tree, m.x, H, m.time_bin, slots, bins,
+        # positions have not changed since the force loop fitted the view's tree to them
+        marks = limiter_marks(v.tree, m.x, sim.kernel.gamma * m.h, m.time_bin, slots, bins,
                               target_start=v.start, target_stop=v.start + own.n)
         return marks[v.start:v.start + own.n]
 

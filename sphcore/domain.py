@@ -74,11 +74,10 @@ class SerialDomain:
             sim.run_stage(sim.hydro, sim.tree, active, stage)
 
     def limiter_marks(self, sim, markers) -> np.ndarray:
-        """Time-step limiter marks of every particle from the markers (indices) starting a step."""
+        """Time-step limiter marks of every particle from the markers (indices) starting a step.
+        Positions have not changed since the step's force loop fitted the tree's boxes to them."""
         p = sim.particles
-        H = sim.kernel.gamma * p.h
-        sim.tree.refit(p.x, H)
-        return limiter_marks(sim.tree, p.x, H, p.time_bin, markers, p.time_bin[markers])
+        return limiter_marks(sim.tree, p.x, sim.kernel.gamma * p.h, p.time_bin, markers, p.time_bin[markers])
 
     def nearest_ids(self, particles, centre, count: int) -> np.ndarray:
         """Ids of the `count` particles nearest to `centre` (minimum image; ties in curve order)."""

@@ -483,7 +483,7 @@ def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] b
     over the tree particles: the smallest marking bin, or 127 where unmarked. Only tree particles
     target_start..target_stop-1 (default: all) are marked, and the walks skip nodes outside them.
     The markers of one query group share one walk (the box of their positions, their largest H).
-    The tree must be refitted to (x, H). Serial; its cost follows the number of markers.
+    The tree's boxes must be fitted to x (H_max is not used). Serial; its cost follows the number of markers.
     """
     cdef const TreeData* t = &tree.data
     cdef int n = t.n
@@ -526,8 +526,10 @@ def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] b
             for li in range(n_near):     # the leaves within Hg of the group's markers
                 node = &t.nodes[leaves[li]]
                 for j in range(max(node.start, t0), min(node.start + node.count, t1)):
-                    if bins[j] <= b_min + max_delta:
-                        continue
+                    if bins[j] <= b_min + max_delta or marks[j] <= b_min:
+                        continue          # no marker of the group can wake j, or lower its mark
+                    if _point_box_d2(&x[j, 0], lo, hi, t.box, t.periodic) >= Hg * Hg:
+                        continue          # out of every marker's reach
                     for q in range(a, e):
                         b = mb[q]
                         if bins[j] <= b + max_delta or b >= marks[j]:

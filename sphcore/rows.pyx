@@ -2,6 +2,8 @@
 the fields side by side): what an MPI rank sends and receives when it refreshes copies of its
 particles on other ranks. Each field is passed as a (n, bytes per particle) uint8 view; all
 columns of one call hold the same n particles."""
+import numpy as np
+
 from libc.string cimport memcpy
 
 
@@ -44,21 +46,38 @@ cdef check_rows(list columns, const long long[::1] idx, const unsigned char[:, :
 
 
 cdef transfer(list columns, const long long[::1] idx, const unsigned char[:, ::1] rows, bint to_rows):
-    """Copy particle idx[k] of every column to row k (to_rows) or back."""
+    """Copy particle idx[k] of every column to row k (to_rows) or back, a row at a time (each row
+    is written or read once, so the rows stream through the cache)."""
     check_rows(columns, idx, rows)
+    cdef Py_ssize_t n_col = len(columns), c, off, w, k, n = idx.shape[0], stride = rows.shape[1]
+    if n == 0 or n_col == 0:
+        return
     cdef unsigned char[:, ::1] col
-    cdef unsigned char* row_base = <unsigned char*> &rows[0, 0] if rows.shape[0] > 0 else NULL
-    cdef Py_ssize_t off = 0, w, k, n = idx.shape[0], stride = rows.shape[1]
-    for c in columns:
-        col = c
-        w = col.shape[1]
-        with nogil:
-            for k in range(n):
+    bases = np.empty(n_col, dtype=np.uintp)          # each column's first byte, width and stride
+    widths = np.empty(n_col, dtype=np.intp)
+    strides = np.empty(n_col, dtype=np.intp)
+    cdef size_t[::1] base = bases
+    cdef Py_ssize_t[::1] width = widths
+    cdef Py_ssize_t[::1] step = strides
+    for c in range(n_col):
+        col = columns[c]
+        base[c] = <size_t> &col[0, 0] if col.shape[0] > 0 else 0
+        width[c] = col.shape[1]
+        step[c] = col.strides[0]
+    cdef unsigned char* row
+    cdef unsigned char* field
+    with nogil:
+        for k in range(n):
+            row = <unsigned char*> &rows[k, 0]
+            off = 0
+            for c in range(n_col):
+                w = width[c]
+                field = <unsigned char*> base[c] + idx[k] * step[c]
                 if to_rows:
-                    copy_bytes(row_base + k * stride + off, &col[idx[k], 0], w)
+                    copy_bytes(row + off, field, w)
                 else:
-                    copy_bytes(&col[idx[k], 0], row_base + k * stride + off, w)
-        off += w
+                    copy_bytes(field, row + off, w)
+                off += w
 
 
 def pack_rows(list columns, const long long[::1] idx, unsigned char[:, ::1] rows):
