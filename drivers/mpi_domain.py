@@ -129,6 +129,7 @@ class MPIDomain:
         self.imbalance_threshold = imbalance_threshold
         self.halo_margin = halo_margin
         self.splits = None            # (size - 1,) uint64: rank r owns keys in [splits[r-1], splits[r])
+        self._split_without_bins = False  # the splits were made before any particle had a time-step
         self.updates = 0              # particle-updates since the last partition
         self.view = None              # the LocalView, built at every re-sort
         self._touched = None          # own particles changed outside the loops since the last loops
@@ -268,9 +269,12 @@ class MPIDomain:
                 lo[k], span[k] = x_lo, max(x_hi - x_lo, 1e-300)
         keys = morton_keys(p.x, lo, span, p.dim)
         updates = self.comm.allgather(self.updates)
-        if self.splits is None or max(updates) > (1 + self.imbalance_threshold) * max(np.mean(updates), 1e-300):
+        if (self.splits is None or self._split_without_bins
+                or max(updates) > (1 + self.imbalance_threshold) * max(np.mean(updates), 1e-300)):
             # a particle's expected work: how often it is active (2^-bin)
             self.splits = self._split(keys, np.ldexp(1.0, -p.time_bin.astype(np.int64)))
+            # before the first time-steps every bin is 0: split again once they are known
+            self._split_without_bins = self.max(int(p.time_bin.max()) if p.n else 0) == 0
             self.updates = 0
             self._timers["repartitions"] += 1
         dest = np.searchsorted(self.splits, keys, side="right")
