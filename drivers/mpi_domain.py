@@ -4,7 +4,9 @@ Ranks own contiguous ranges of the Morton curve, chosen so that each range carri
 expected work (particles weighted by how often their time-step bin makes them active). At every
 re-sort (after drifts, when the integrator re-orders the particles) the keys are recomputed and
 particles whose key left their rank's range migrate; the ranges themselves are recomputed when the
-particle-updates since the last partition are imbalanced by more than `imbalance_threshold`.
+particle-updates since the last partition (once there are at least as many as particles) are
+imbalanced by more than `imbalance_threshold`, and once at the first re-sort, because the first
+partition is made before any particle has a time-step.
 
 At every re-sort each rank also builds its *local view*: its own particles plus copies of every
 remote particle that any of its particles may interact with before the next re-sort: those within
@@ -114,7 +116,7 @@ class MPIDomain:
     comm                 an mpi4py communicator
     check_ids            debug mode: every step, check that each particle id lives on exactly one rank
     imbalance_threshold  repartition at a re-sort when the ranks' particle-updates since the last
-                         partition exceed 1 + this times their mean
+                         partition (at least one per particle) exceed 1 + this times their mean
     halo_margin          factor on supports when choosing halo particles (doubled on a miss)
     """
 
@@ -268,9 +270,12 @@ class MPIDomain:
                 x_hi = self.max(float(p.x[:, k].max()) if p.n else -np.inf)
                 lo[k], span[k] = x_lo, max(x_hi - x_lo, 1e-300)
         keys = morton_keys(p.x, lo, span, p.dim)
-        updates = self.comm.allgather(self.updates)
-        if (self.splits is None or self._split_without_bins
-                or max(updates) > (1 + self.imbalance_threshold) * max(np.mean(updates), 1e-300)):
+        counts = np.array(self.comm.allgather((self.updates, p.n)), dtype=np.float64)
+        updates = counts[:, 0]
+        # judge the balance only over at least one update per particle (a few steps say little)
+        imbalanced = (updates.sum() >= counts[:, 1].sum()
+                      and updates.max() > (1 + self.imbalance_threshold) * updates.mean())
+        if self.splits is None or self._split_without_bins or imbalanced:
             # a particle's expected work: how often it is active (2^-bin)
             self.splits = self._split(keys, np.ldexp(1.0, -p.time_bin.astype(np.int64)))
             # before the first time-steps every bin is 0: split again once they are known
