@@ -77,6 +77,8 @@ def test_sedov_3d_matches_serial(tmp_path_factory, scheme, ranks):
     assert summary["ranks"] == ranks
     assert all(r["particles"] > 0 for r in summary["rank_timers"])
     assert sum(r["halo_particles"] for r in summary["rank_timers"]) > 0
+    # the first partition, made before any time-step, is redone once the bins are known
+    assert all(r["repartitions"] >= 2 for r in summary["rank_timers"])
 
 
 @pytest.mark.parametrize("ranks", [2, 4])
