@@ -483,7 +483,8 @@ def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] b
     over the tree particles: the smallest marking bin, or 127 where unmarked. Only tree particles
     target_start..target_stop-1 (default: all) are marked, and the walks skip nodes outside them.
     The markers of one query group share one walk (the box of their positions, their largest H).
-    The tree's boxes must be fitted to x (H_max is not used). Serial; its cost follows the number of markers.
+    The tree's boxes must be fitted to x (H_max is not used). Serial; its cost follows the number
+    of markers.
     """
     cdef const TreeData* t = &tree.data
     cdef int n = t.n

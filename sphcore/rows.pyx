@@ -1,7 +1,7 @@
 """Compiled copies between a particle set's fields and packed rows of bytes (one row per particle,
 the fields side by side): what an MPI rank sends and receives when it refreshes copies of its
-particles on other ranks. Each field is passed as a (n, bytes per particle) uint8 view; all
-columns of one call hold the same n particles."""
+particles on other ranks. Each field is passed as a C-contiguous (n, bytes per particle) uint8
+view; all columns of one call hold the same n particles."""
 import numpy as np
 
 from libc.string cimport memcpy
@@ -53,17 +53,14 @@ cdef transfer(list columns, const long long[::1] idx, const unsigned char[:, ::1
     if n == 0 or n_col == 0:
         return
     cdef unsigned char[:, ::1] col
-    bases = np.empty(n_col, dtype=np.uintp)          # each column's first byte, width and stride
+    bases = np.empty(n_col, dtype=np.uintp)          # each column's first byte and width
     widths = np.empty(n_col, dtype=np.intp)
-    strides = np.empty(n_col, dtype=np.intp)
     cdef size_t[::1] base = bases
     cdef Py_ssize_t[::1] width = widths
-    cdef Py_ssize_t[::1] step = strides
     for c in range(n_col):
-        col = columns[c]
+        col = columns[c]                              # C-contiguous: particle k at k * width
         base[c] = <size_t> &col[0, 0] if col.shape[0] > 0 else 0
         width[c] = col.shape[1]
-        step[c] = col.strides[0]
     cdef unsigned char* row
     cdef unsigned char* field
     with nogil:
@@ -72,7 +69,7 @@ cdef transfer(list columns, const long long[::1] idx, const unsigned char[:, ::1
             off = 0
             for c in range(n_col):
                 w = width[c]
-                field = <unsigned char*> base[c] + idx[k] * step[c]
+                field = <unsigned char*> base[c] + idx[k] * w
                 if to_rows:
                     copy_bytes(row + off, field, w)
                 else:

@@ -51,3 +51,13 @@ def test_view_shares_memory_with_its_set():
     v.u[:] = -1.0
     v["x"] = 0.5
     assert np.all(p.u[4:8] == -1.0) and np.all(p.x[4:8] == 0.5) and np.all(p.u[:4] != -1.0)
+
+
+
+def test_a_strided_column_is_refused():
+    """Columns must be C-contiguous (particle k's bytes at k * width): a field viewed out of a wider
+    record would be read from the wrong places, so it is refused."""
+    rec = np.arange(40, dtype=np.float64).reshape(20, 2)       # two doubles per particle
+    strided = np.lib.stride_tricks.as_strided(rec.view(np.uint8), shape=(20, 8), strides=(16, 1))
+    with pytest.raises(ValueError, match="contiguous"):
+        pack_rows([strided], np.array([0], dtype=np.int64), np.empty((1, 8), dtype=np.uint8))
