@@ -346,6 +346,27 @@ def test_sod_3d_accuracy(sod_3d):
         assert err[f"L1_{q}"] < bound, (kernel, mode, q, err[f"L1_{q}"])
 
 
+def test_sod_3d_errors_fall_with_resolution(tmp_path):
+    """`sph run configs/sod_shock_3d.yml` as a user runs it (traditional SPH, quartic spline,
+    individual time-steps), at resolutions 16 and 24, read back with swiftsimio: the windowed L1 of
+    rho, P and v_x each fall by at least 15% (measured 16 -> 24 -> 32: rho 0.0455, 0.0354, 0.0266;
+    P 0.0532, 0.0409, 0.0327; v 0.0674, 0.0514, 0.0441, so 22-24% per step; the runs are
+    deterministic, and the margin allows only for platform round-off)."""
+    from drivers.cli import main
+    err = {}
+    for res in (16, 24):
+        out = tmp_path / f"r{res}"
+        assert main(["run", str(SCENE_3D), "--output-dir", str(out), "--no-progress",
+                     "--set", f"InitialConditions:resolution={res}"]) == 0
+        data = swiftsimio.load(str(out / "sodShock_0001.hdf5"))
+        gas = data.gas
+        fields = dict(x=gas.coordinates.value, v=gas.velocities.value, rho=gas.densities.value,
+                      P=gas.pressures.value, u=gas.internal_energies.value, h=gas.smoothing_lengths.value)
+        err[res] = sod_shock.error_metrics(fields, float(data.metadata.time), dim=3)
+    for q in ("rho", "P", "v"):
+        assert err[24][f"L1_{q}"] < 0.85 * err[16][f"L1_{q}"], (q, err[16][f"L1_{q}"], err[24][f"L1_{q}"])
+
+
 def test_sod_3d_snapshot_reads_back_with_swiftsimio(sod_3d):
     """The t = 0.2 snapshot, read with swiftsimio, holds the final particles: Coordinates, Densities
     and SmoothingLengths equal sim.particles exactly after matching ParticleIDs (float64 stored as is;
