@@ -22,6 +22,10 @@ BIN = Path(sys.executable).parent
 LOOPS = ("density", "gradient", "force")
 
 
+class BenchRunFailed(RuntimeError):
+    """A benchmark run exited with an error (its command and stderr are the message)."""
+
+
 def run_once(scheme: str, ranks: int, resolution: int, time_end: float, out: Path) -> dict:
     """One Sedov run; returns its summary (sph run --summary-json)."""
     summary = out / "summary.json"
@@ -33,7 +37,7 @@ def run_once(scheme: str, ranks: int, resolution: int, time_end: float, out: Pat
         cmd = [str(BIN / "mpiexec"), "-n", str(ranks), *cmd]
     done = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
     if done.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} failed:\n{done.stderr[-2000:]}")
+        raise BenchRunFailed(f"sph: error: a benchmark run failed: {' '.join(cmd)}\n{done.stderr[-2000:]}")
     return json.loads(summary.read_text())
 
 
@@ -59,9 +63,22 @@ def mpi_bench_command(args) -> int:
              f"3D Sedov ({SEDOV.name}, resolution {args.mpi_resolution}, individual time-steps) to "
              f"t = {args.mpi_time_end}, one OpenMP thread per rank, median of {args.repeats} runs "
              f"(the rank counts taking turns).", "",
-             "| scheme | ranks | particles | steps | wall [s] | time/step [ms] | speed-up | communication | imbalance |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| scheme | ranks | particles | steps | wall [s] | wall range [s] | time/step [ms] | speed-up | communication | imbalance |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     print("\n".join(lines), flush=True)
+    try:
+        _run_all(args, schemes, ranks, lines)
+    except BenchRunFailed as exc:
+        print(str(exc).rstrip(), file=sys.stderr)
+        return 1
+    if args.output:
+        Path(args.output).write_text("\n".join(lines) + "\n")
+    return 0
+
+
+def _run_all(args, schemes, ranks, lines) -> None:
+    """Every scheme at every rank count, the counts taking turns; a table row each, printed and
+    appended to `lines`."""
     with tempfile.TemporaryDirectory() as tmp:
         for scheme in schemes:
             base = None
@@ -71,16 +88,15 @@ def mpi_bench_command(args) -> int:
                     runs[k].append(run_once(scheme, k, args.mpi_resolution, args.mpi_time_end,
                                             Path(tmp) / f"{scheme}_{k}_{i}"))
             for k in ranks:
-                wall = statistics.median(r["wall_time"] for r in runs[k])
+                walls = [r["wall_time"] for r in runs[k]]
+                wall = statistics.median(walls)
                 comm = statistics.median(shares(r)[0] for r in runs[k])
                 imbalance = statistics.median(shares(r)[1] for r in runs[k])
                 steps = runs[k][0]["steps"]
                 base = wall if k == 1 else base
                 speedup = f"{base / wall:.2f}x" if base else "-"
                 line = (f"| {scheme} | {k} | {runs[k][0]['n_particles']} | {steps} | {wall:.2f} | "
-                        f"{1e3 * wall / steps:.1f} | {speedup} | {100 * comm:.0f}% | {100 * imbalance:.0f}% |")
+                        f"{min(walls):.2f}-{max(walls):.2f} | {1e3 * wall / steps:.1f} | {speedup} | "
+                        f"{100 * comm:.0f}% | {100 * imbalance:.0f}% |")
                 lines.append(line)
                 print(line, flush=True)
-    if args.output:
-        Path(args.output).write_text("\n".join(lines) + "\n")
-    return 0

@@ -1,0 +1,59 @@
+"""`sph bench` and `sph bench --mpi` at toy sizes: the reports have their rows and columns and
+agree with themselves (no timing is asserted; the figures are for the README, not for a test)."""
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sphcore.openmp import has_openmp
+
+BIN = Path(sys.executable).parent
+
+
+def bench(*args):
+    return subprocess.run([str(BIN / "sph"), "bench", *args], capture_output=True, text=True, timeout=600)
+
+
+def table_rows(text, first_cell):
+    return [[c.strip() for c in line.strip("|").split("|")] for line in text.splitlines()
+            if line.startswith(f"| {first_cell} ")]
+
+
+def test_bench_reports_threads_search_and_time_steps(tmp_path):
+    out = tmp_path / "bench.md"
+    threads = "1,2" if has_openmp() else "1"
+    done = bench("--schemes", "traditional", "--resolutions", "16", "--threads", threads, "--steps", "2",
+                 "--sedov-resolution", "16", "--output", str(out))
+    assert done.returncode == 0, done.stderr
+    report = out.read_text()
+    sod = [r for r in table_rows(report, "traditional") if len(r) == 11]
+    assert [r[3] for r in sod] == threads.split(",")
+    assert all(r[2] == "2304" for r in sod)                          # resolution 16: 2304 particles
+    # our neighbour lists hold exactly the pairs cKDTree finds
+    ours, theirs = (int(n) for n in re.findall(r"\((\d+) pairs", report))
+    assert ours == theirs > 0
+    # individual time-steps update fewer particles than global ones on the Sedov blast
+    sedov = {r[1]: int(r[4]) for r in table_rows(report, "traditional") if len(r) == 7}
+    assert sedov["individual"] < sedov["global"]
+
+
+@pytest.mark.mpi
+def test_bench_mpi_reports_each_rank_count(tmp_path):
+    out = tmp_path / "bench_mpi.md"
+    done = bench("--mpi", "--schemes", "traditional", "--ranks", "1,2", "--repeats", "1",
+                 "--mpi-resolution", "16", "--mpi-time-end", "0.01", "--output", str(out))
+    assert done.returncode == 0, done.stderr
+    rows = table_rows(out.read_text(), "traditional")
+    assert [r[1] for r in rows] == ["1", "2"] and len(rows[0]) == 10
+    assert rows[0][3] == rows[1][3]                    # the same steps: the MPI run is the serial one
+    assert rows[0][7] == "1.00x" and rows[1][7].endswith("x")
+
+
+def test_bench_mpi_reports_a_failed_run_without_a_traceback(tmp_path):
+    done = bench("--mpi", "--schemes", "traditional", "--ranks", "1", "--repeats", "1",
+                 "--mpi-resolution", "16", "--mpi-time-end", "0.005")
+    assert done.returncode == 1
+    assert "a benchmark run failed" in done.stderr and "dt_max = 0.01 must be <=" in done.stderr
+    assert "Traceback" not in done.stderr
