@@ -365,8 +365,16 @@ class Simulation:
         """Raise if a particle updated this step (the loops and the kick of `active`) holds a
         non-finite value; the others only drifted with finite velocities."""
         p = self.particles
-        bad = ~(np.isfinite(p.u[active]) & np.isfinite(p.rho[active]) & np.isfinite(p.x[active]).all(axis=1)
-                & np.isfinite(p.v[active]).all(axis=1))
+        if 4 * len(active) > p.n:                # most were active: whole arrays beat gathers
+            active = np.arange(p.n)
+            fields = (p.u, p.rho, p.x, p.v)
+        else:
+            fields = (p.u[active], p.rho[active], p.x[active], p.v[active])
+        with np.errstate(over="ignore", invalid="ignore"):      # a NaN or inf anywhere shows in the sum
+            if np.isfinite(sum(float(np.sum(a)) for a in fields)):
+                return
+        bad = ~(np.isfinite(fields[0]) & np.isfinite(fields[1]) & np.isfinite(fields[2]).all(axis=1)
+                & np.isfinite(fields[3]).all(axis=1))
         if bad.any():
             k = active[np.flatnonzero(bad)[:5]]
             raise RunError(f"non-finite values after step {self.step} (t = {self.t_drifted:.6g}) for "

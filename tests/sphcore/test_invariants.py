@@ -8,6 +8,7 @@ import pytest
 from sphcore.config import load_scene
 from sphcore.invariants import InvariantChecker, InvariantViolation
 from sphcore.problems import get_problem
+from sphcore.run_errors import RunError
 from sphcore.scheme import get_scheme
 from sphcore.simulation import Simulation
 
@@ -75,3 +76,36 @@ def test_bad_values_never_reach_a_normal_snapshot(tmp_path):
     with pytest.raises(RuntimeError, match="non-finite"):
         sim.write_snapshot(0, 0.0)
     assert not list(tmp_path.glob("sodShock_*.hdf5"))
+
+
+@pytest.mark.parametrize("n_active", [1, "all"])
+@pytest.mark.parametrize("field, component", [("u", None), ("rho", None), ("x", 2), ("v", 0)])
+def test_the_step_check_names_a_non_finite_particle(tmp_path, n_active, field, component):
+    """Without check mode, every step still checks u, rho, x and v of the particles it updated: a
+    NaN or inf stops the run naming the particle, whether a few particles were active (checked
+    one by one) or most (whole arrays checked)."""
+    scene = load_scene("configs/sod_shock_1d.yml", ["InitialConditions:resolution=200"],
+                       scheme_lookup=get_scheme, problem_lookup=get_problem)
+    sim = Simulation(scene, tmp_path, progress=False)
+    sim.initialise()
+    p = sim.particles
+    i = int(np.flatnonzero(p.ids == 77)[0])
+    active = np.array([i], dtype=np.int32) if n_active == 1 else sim.all_active
+    sim._check_finite(active)                                  # all finite: no error
+    for value in (np.nan, np.inf):
+        if component is None:
+            p[field][i] = value
+        else:
+            p[field][i, component] = value
+        with pytest.raises(RunError, match=r"non-finite values after step 0 .* 1 particle\(s\), ids \[77\]"):
+            sim._check_finite(active)
+
+
+def test_the_step_check_is_not_fooled_by_an_overflowing_sum(tmp_path):
+    """Finite values whose sum overflows take the particle-by-particle path and pass."""
+    scene = load_scene("configs/sod_shock_1d.yml", ["InitialConditions:resolution=200"],
+                       scheme_lookup=get_scheme, problem_lookup=get_problem)
+    sim = Simulation(scene, tmp_path, progress=False)
+    sim.initialise()
+    sim.particles.u[:2] = 1e308
+    sim._check_finite(sim.all_active)
