@@ -38,7 +38,7 @@ from sphcore.domain import DEFAULT_HALO_MARGIN, distance2, timed
 from sphcore.initial_conditions import InitialConditionsError
 from sphcore.neighbours import (Tree, curve_order, limiter_marks, morton_frame, morton_keys,
                                 tree_points_near_boxes)
-from sphcore.rows import copy_rows, pack_rows, unpack_rows
+from sphcore.rows import changed_columns, copy_rows, pack_rows, unpack_rows
 from sphcore.run_errors import RunError
 from sphcore.simulation import RESORT_DRIFT_FRACTION
 
@@ -246,16 +246,18 @@ class MPIDomain:
         """View indices of received copies, from the senders' export positions."""
         return np.concatenate([self.view.halo_slots[r][export_pos[s]] for r, s in enumerate(sources)])
 
-    def _send_changed(self, selected) -> None:
-        """Refresh, on every rank holding copies, the own particles flagged in `selected`."""
+    def _send_changed(self, selected, fields=None) -> None:
+        """Refresh, on every rank holding copies, the own particles flagged in `selected`: every
+        field, or those flagged in `fields` (a mask over the view's columns, the same on every rank)."""
         v = self.view
+        columns = v.columns if fields is None else [c for c, keep in zip(v.columns, fields) if keep]
         idx, dest, pos = self._to_holders(selected)
-        rows = np.empty((len(idx), v.layout.row_bytes), dtype=np.uint8)
-        pack_rows(v.columns, idx, rows)
+        rows = np.empty((len(idx), sum(c.shape[1] for c in columns) + 8), dtype=np.uint8)
+        pack_rows(columns, idx, rows)
         rows[:, -8:] = pos.view(np.uint8).reshape(-1, 8)
         received, sources = self._alltoallv(rows, dest)
         export_pos = np.ascontiguousarray(received[:, -8:]).view(np.int64).reshape(-1)
-        unpack_rows(v.columns, self._copy_slots(export_pos, sources), received)
+        unpack_rows(columns, self._copy_slots(export_pos, sources), received)
         self._timers["copies_refreshed"] += len(received)
 
     # -- ordering, partition, migration and the local view ---------------------------------------
@@ -390,8 +392,8 @@ class MPIDomain:
         v = self.view
         act = (v.start + np.asarray(active, dtype=np.int64))
         saved = np.empty((act.size, v.layout.row_bytes), dtype=np.uint8)
-        pack_rows(v.columns, act, saved)                  # to restore them for a retry
-        while not self._run_stages(sim, active, stages):
+        pack_rows(v.columns, act, saved)          # to restore them for a retry, and to see what changed
+        while not self._run_stages(sim, active, stages, saved):
             unpack_rows(self.view.columns, self.view.start + np.asarray(active, dtype=np.int64), saved)
             self._timers["halo_retries"] += 1
             self._build_view(sim, sim.particles, sim.tree_keys, 2.0 * self.view.margin)
@@ -400,29 +402,43 @@ class MPIDomain:
             self._touched[:] = True
         self.updates += len(active)
 
-    def _run_stages(self, sim, active, stages) -> bool:
+    def _run_stages(self, sim, active, stages, saved) -> bool:
         """The stages in the view; False (on every rank) if the view did not cover an h iteration
-        or a drifted support."""
+        or a drifted support. Between stages the active particles' copies get the fields that
+        changed on any rank since the copies last got them (`saved`: the rows at the start)."""
         v = self.view
         m = v.particles
         gamma = sim.kernel.gamma
-        act = (v.start + active).astype(np.int32)
+        rows = v.start + np.asarray(active, dtype=np.int64)  # the active particles in the view
+        act = rows.astype(np.int32)
         is_active = np.zeros(sim.particles.n, dtype=bool)
         is_active[active] = True
         drift = 2.0 * (sim.drift_since_sort - v.drift0)      # two particles' drift since the build
+        held = saved                                         # the active rows as their copies hold them
         for k, stage in enumerate(stages):
+            uncovered = 0
             if stage == "density":
                 h_seen = np.zeros(m.n)
                 if act.size:
                     sim.run_stage(v.hydro, v.tree, act, stage, h_seen)
                 gathered = np.all(gamma * h_seen[act] + drift <= v.box_reach[active])
                 exported = np.all(gamma * sim.particles.h + drift <= v.reach)
-                if not self.min(bool(gathered and exported)):
-                    return False
+                uncovered = int(not (gathered and exported))
             elif act.size:
                 sim.run_stage(v.hydro, v.tree, act, stage)
-            if k < len(stages) - 1:
-                self._send_changed(is_active)
+            send = k < len(stages) - 1
+            if stage != "density" and not send:
+                continue
+            # one reduction: did some view miss its h iteration, and which fields changed anywhere
+            changed = changed_columns(v.columns, rows, held) if send else []
+            flags = self._array_reduce(np.concatenate([[uncovered], changed]).astype(np.int64), MPI.MAX)
+            if flags[0]:
+                return False
+            if send:
+                self._send_changed(is_active, flags[1:].astype(bool))
+                if k < len(stages) - 2:                      # another refresh follows
+                    held = np.empty_like(saved)
+                    pack_rows(v.columns, rows, held)
         return True
 
     # -- time-step limiter, feedback targets, outputs, checks ------------------------------------

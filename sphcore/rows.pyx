@@ -4,7 +4,7 @@ particles on other ranks. Each field is passed as a C-contiguous (n, bytes per p
 view; all columns of one call hold the same n particles."""
 import numpy as np
 
-from libc.string cimport memcpy
+from libc.string cimport memcmp, memcpy
 
 
 cdef inline void copy_bytes(unsigned char* dst, const unsigned char* src, Py_ssize_t w) noexcept nogil:
@@ -106,3 +106,23 @@ def copy_rows(list src, const long long[::1] src_idx, list dst, const long long[
         with nogil:
             for k in range(n):
                 copy_bytes(&b[dst_idx[k], 0], &a[src_idx[k], 0], w)
+
+
+def changed_columns(list columns, const long long[::1] idx, const unsigned char[:, ::1] rows):
+    """Per column, 1 where some particle idx[k] no longer holds the bytes pack_rows wrote to rows[k]
+    (the same columns in the same order), else 0: which fields changed since the rows were packed."""
+    check_rows(columns, idx, rows)
+    cdef Py_ssize_t n_col = len(columns), c, k, w, off = 0, n = idx.shape[0]
+    changed_arr = np.zeros(n_col, dtype=np.uint8)
+    cdef unsigned char[::1] changed = changed_arr
+    cdef unsigned char[:, ::1] col
+    for c in range(n_col):
+        col = columns[c]
+        w = col.shape[1]
+        with nogil:
+            for k in range(n):
+                if memcmp(&col[idx[k], 0], &rows[k, off], w) != 0:
+                    changed[c] = 1
+                    break
+        off += w
+    return changed_arr

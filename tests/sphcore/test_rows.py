@@ -4,7 +4,7 @@ import pytest
 
 from sphcore.fields import FieldSpec
 from sphcore.particles import ParticleSet
-from sphcore.rows import copy_rows, pack_rows, unpack_rows
+from sphcore.rows import changed_columns, copy_rows, pack_rows, unpack_rows
 
 
 def _set(n, seed):
@@ -61,3 +61,18 @@ def test_a_strided_column_is_refused():
     strided = np.lib.stride_tricks.as_strided(rec.view(np.uint8), shape=(20, 8), strides=(16, 1))
     with pytest.raises(ValueError, match="contiguous"):
         pack_rows([strided], np.array([0], dtype=np.int64), np.empty((1, 8), dtype=np.uint8))
+
+
+def test_changed_columns_flags_exactly_the_fields_that_changed():
+    p = _set(30, 6)
+    idx = np.array([2, 9, 17], dtype=np.int64)
+    columns = _columns(p)
+    rows = np.empty((3, sum(c.shape[1] for c in columns) + 8), dtype=np.uint8)
+    pack_rows(columns, idx, rows)
+    names = sorted(p.field_names())
+    assert not changed_columns(columns, idx, rows).any()
+    p.u[17] += 1.0                    # a packed particle changes
+    p.rho[0] += 1.0                   # a particle that was not packed changes: not reported
+    p.x[9, 2] = -p.x[9, 2] - 1.0
+    changed = changed_columns(columns, idx, rows)
+    assert [n for n, c in zip(names, changed) if c] == ["u", "x"]
