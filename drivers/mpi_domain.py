@@ -20,7 +20,9 @@ Between re-sorts the view persists. Each rank drifts the whole view, copies incl
 the same compiled arithmetic on the same values, so the copies stay bit-identical to their owners).
 Before the loops of a step, an owner sends the particles it changed outside drifts (those kicked
 since the last loops: time-step changes, the limiter, feedback all come with a kick); between loops
-it sends its active particles. Only active particles and the copies they changed travel. After the
+it sends, of its active particles, the fields that changed on some rank since their copies last got
+them (found by comparing bytes with the rows saved at the start). Only active particles and the
+copies they changed travel. After the
 density loop every rank checks that no h iteration, and no drifted support, outgrew the view; if
 one did, the active particles are restored, the view is rebuilt with a doubled margin and the
 stages are redone. Every particle sums its neighbours in the serial order, so the MPI result is
