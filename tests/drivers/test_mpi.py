@@ -92,6 +92,17 @@ def test_sod_3d_matches_serial(tmp_path_factory, scheme, ranks):
     assert sum(r["migrated"] for r in summary["rank_timers"]) > 0
 
 
+@pytest.mark.parametrize("config, snapshot, sets", [
+    ("sod_shock_1d.yml", "sodShock_0001.hdf5", ("InitialConditions:resolution=200",)),
+    ("gresho_2d.yml", "gresho_0001.hdf5", ("InitialConditions:resolution=24", "TimeIntegration:time_end=0.1",
+                                           "Snapshots:delta_time=0.1")),
+])
+def test_1d_and_2d_match_serial(tmp_path, config, snapshot, sets):
+    """The decomposition in one and two dimensions (keys and halos over fewer axes): a 1D shock
+    tube and the 2D Gresho vortex on 2 ranks give the serial snapshot bit for bit."""
+    run_pair(tmp_path, config, "traditional", 2, snapshot, *sets)
+
+
 def test_a_view_too_thin_is_widened_and_the_step_redone(tmp_path):
     """--halo-margin 1 leaves no room for h to grow: after a density loop whose h iteration
     outgrew the view, every rank restores its active particles, rebuilds its view with twice the
