@@ -2,10 +2,10 @@
 
 Each configuration runs `--repeats` times in its own `mpiexec` (1 rank: the serial driver, no MPI);
 the rank counts take turns (1, 2, 4, 1, 2, 4, ...) so that the ratios are measured side by side
-under the same machine load; the table gives medians. Columns:
-time per step, speed-up over one rank, the communication share (time inside MPI calls, waiting
-included, over the wall time, mean over ranks) and the load imbalance (largest over mean of the
-ranks' hydro-loop times, minus 1).
+under the same machine load; the table gives medians and the range of wall times. By default the
+runs go to the scene's own end time. Columns: time per step, speed-up over one rank, the
+communication share (time inside MPI calls, waiting included, over the wall time, mean over ranks)
+and the load imbalance (largest over mean of the ranks' hydro-loop times, minus 1).
 """
 from __future__ import annotations
 
@@ -16,6 +16,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+import yaml
 
 SEDOV = Path(__file__).resolve().parent.parent / "configs" / "sedov_3d.yml"
 BIN = Path(sys.executable).parent
@@ -59,6 +61,8 @@ def mpi_bench_command(args) -> int:
         print(f"sph: error: no mpiexec beside {sys.executable}; install the package with the [mpi] extra",
               file=sys.stderr)
         return 2
+    if args.mpi_time_end is None:                  # the scene as configured
+        args.mpi_time_end = float(yaml.safe_load(SEDOV.read_text())["TimeIntegration"]["time_end"])
     lines = ["# sph bench --mpi", "",
              f"3D Sedov ({SEDOV.name}, resolution {args.mpi_resolution}, individual time-steps) to "
              f"t = {args.mpi_time_end}, one OpenMP thread per rank, median of {args.repeats} runs "

@@ -102,7 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
                             "share, imbalance)")
     bench.add_argument("--ranks", default="1,2,4", help="with --mpi: comma-separated rank counts")
     bench.add_argument("--mpi-resolution", type=int, default=48, help="with --mpi: 3D Sedov resolution")
-    bench.add_argument("--mpi-time-end", type=float, default=0.02, help="with --mpi: end time of the runs")
+    bench.add_argument("--mpi-time-end", type=float, default=None,
+                       help="with --mpi: end time of the runs (default: the scene's, t = 0.05)")
     bench.add_argument("--repeats", type=int, default=5, help="with --mpi: runs per configuration (median)")
     return parser
 

@@ -45,7 +45,7 @@ from sphcore.run_errors import RunError
 from sphcore.simulation import RESORT_DRIFT_FRACTION
 
 #: Particles per box in the domain summaries a rank sends the others.
-BOX_CHUNK = 16
+BOX_CHUNK = 32
 
 
 class RowLayout:
