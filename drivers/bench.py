@@ -121,7 +121,7 @@ def bench_command(args) -> int:
         cost = {}
         for (scheme, res, nt), r in results.items():
             if nt == 1:
-                cost.setdefault(scheme, []).append((r["n"], r["step"] / r["n"]))
+                cost.setdefault(scheme, []).append((r["n"], 1.0 / r["updates_per_s"]))
         extra += ["", "Cost per particle-update on one thread (relative to the smallest size):", ""]
         for scheme, rows in cost.items():
             rows.sort()

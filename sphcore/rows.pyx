@@ -49,7 +49,7 @@ cdef transfer(list columns, const long long[::1] idx, const unsigned char[:, ::1
     """Copy particle idx[k] of every column to row k (to_rows) or back, a row at a time (each row
     is written or read once, so the rows stream through the cache)."""
     check_rows(columns, idx, rows)
-    cdef Py_ssize_t n_col = len(columns), c, off, w, k, n = idx.shape[0], stride = rows.shape[1]
+    cdef Py_ssize_t n_col = len(columns), c, off, w, k, n = idx.shape[0]
     if n == 0 or n_col == 0:
         return
     cdef unsigned char[:, ::1] col

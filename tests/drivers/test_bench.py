@@ -24,13 +24,17 @@ def table_rows(text, first_cell):
 def test_bench_reports_threads_search_and_time_steps(tmp_path):
     out = tmp_path / "bench.md"
     threads = "1,2" if has_openmp() else "1"
-    done = bench("--schemes", "traditional", "--resolutions", "16", "--threads", threads, "--steps", "2",
+    done = bench("--schemes", "traditional", "--resolutions", "16,24", "--threads", threads, "--steps", "2",
                  "--sedov-resolution", "16", "--output", str(out))
     assert done.returncode == 0, done.stderr
     report = out.read_text()
     sod = [r for r in table_rows(report, "traditional") if len(r) == 11]
-    assert [r[3] for r in sod] == threads.split(",")
-    assert all(r[2] == "2304" for r in sod)                          # resolution 16: 2304 particles
+    assert [r[3] for r in sod] == 2 * threads.split(",")
+    assert [r[2] for r in sod[::len(sod) // 2]] == ["2304", "7776"]     # resolutions 16 and 24
+    # the cost per update is the inverse of the one-thread updates/s (3 digits in the table)
+    rate = {int(r[2]): float(r[5]) for r in sod if r[3] == "1"}
+    cost = float(re.search(r"N=7776: ([0-9.]+)", report).group(1))
+    assert cost == pytest.approx(rate[2304] / rate[7776], abs=0.011)
     # our neighbour lists hold exactly the pairs cKDTree finds
     ours, theirs = (int(n) for n in re.findall(r"\((\d+) pairs", report))
     assert ours == theirs > 0
