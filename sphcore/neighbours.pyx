@@ -221,8 +221,14 @@ def morton_keys(double[:, ::1] x, lo, span, int dim):
 
 def curve_order(keys, ids):
     """Permutation sorting by Morton key, equal keys by particle id: the order depends only on the
-    particles, never on how they were stored, so every MPI decomposition sees the same order."""
-    return np.lexsort((ids, keys))
+    particles, never on how they were stored, so every MPI decomposition sees the same order.
+    Particles arrive nearly in curve order (the last sort's, drifted), which a stable sort of the
+    keys alone takes in close to linear time; only equal keys need the ids."""
+    order = np.argsort(keys, kind="stable")
+    k = keys[order]
+    if k.size > 1 and np.any(k[1:] == k[:-1]):
+        return np.lexsort((ids, keys))
+    return order
 
 
 def morton_order(double[:, ::1] x, box_size, periodic, int dim, ids=None):

@@ -4,7 +4,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sphcore.neighbours import Tree, morton_order
+from sphcore.neighbours import Tree, curve_order, morton_order
 
 SOD_3D = Path(__file__).resolve().parents[2] / "configs" / "sod_shock_3d.yml"
 
@@ -233,3 +233,24 @@ def test_morton_keys_interleave_the_cell_bits(dim):
         for b in range(21):
             expected |= ((c >> np.uint64(b)) & np.uint64(1)) << np.uint64(dim * b + k)
     np.testing.assert_array_equal(keys, expected)
+
+
+@pytest.mark.parametrize("ties", [False, True])
+def test_curve_order_sorts_by_key_then_id(ties):
+    """The permutation is (key, id) order whatever the storage order, with and without equal keys
+    (the fast path must fall back to the ids when keys repeat)."""
+    rng = np.random.default_rng(3 + ties)
+    n = 5000
+    keys = rng.integers(0, 40 if ties else 2**62, n, dtype=np.uint64)
+    keys[rng.integers(0, n, 200)] = keys[0]          # a run of equal keys in either case
+    if not ties:
+        keys = np.unique(keys)
+        rng.shuffle(keys)
+    ids = rng.permutation(keys.size).astype(np.int64)
+    order = curve_order(keys, ids)
+    assert np.array_equal(order, np.lexsort((ids, keys)))
+    nearly = order.copy()
+    swap = 2 * rng.choice(keys.size // 2 - 1, 50, replace=False)      # disjoint neighbour pairs
+    nearly[swap], nearly[swap + 1] = order[swap + 1], order[swap]    # almost sorted input
+    again = curve_order(keys[nearly], ids[nearly])
+    assert np.array_equal(nearly[again], order)
