@@ -1,32 +1,38 @@
 """MPI domain decomposition with mpi4py: `mpiexec -n N sph run SCENE.yml`.
 
 Ranks own contiguous ranges of the Morton curve, chosen so that each range carries the same
-expected work (particles weighted by how often their time-step bin makes them active). At every
-re-sort (after drifts, when the integrator re-orders the particles) the keys are recomputed and
-particles whose key left their rank's range migrate; the ranges themselves are recomputed when the
-particle-updates since the last partition (once there are at least as many as particles) are
-imbalanced by more than `imbalance_threshold`, and once at the first re-sort, because the first
-partition is made before any particle has a time-step.
+expected work: a particle costs an update each time its time-step bin makes it active, and
+`STEP_COST` updates each step (drift, re-sorts, its part of the view). At every re-sort (after
+drifts, when the integrator re-orders the particles) the keys are recomputed and particles whose
+key left their rank's range migrate; the ranges themselves are recomputed when the work since the
+last partition (once there are at least as many particle-updates as particles) is imbalanced by
+more than `imbalance_threshold`, and once at the first re-sort, because the first partition is
+made before any particle has a time-step.
 
 At every re-sort each rank also builds its *local view*: its own particles plus copies of every
 remote particle that any of its particles may interact with before the next re-sort: those within
 `halo_margin` x H_i + allowance of one of its particles i (gather loops), or with one of its
 particles within their own `halo_margin` x H_j + allowance (the symmetric force loop). The
-allowance covers the drift of two particles towards each other until the next re-sort. The view is kept in the serial (key, id) order. The own
-particles form one contiguous block of it (the ranges of the curve are contiguous), so the
-integrator's particle set *is* that block: loops, kicks and time-steps write the view directly.
+allowance covers the drift of two particles towards each other until the next re-sort. The view is
+kept in the serial (key, id) order. The own particles form one contiguous block of it (the ranges
+of the curve are contiguous), so the integrator's particle set *is* that block: loops, kicks and
+time-steps write the view directly.
 
 Between re-sorts the view persists. Each rank drifts the whole view, copies included (the drift is
 the same compiled arithmetic on the same values, so the copies stay bit-identical to their owners).
 Before the loops of a step, an owner sends the particles it changed outside drifts (those kicked
 since the last loops: time-step changes, the limiter, feedback all come with a kick); between loops
-it sends, of its active particles, the fields that changed on some rank since their copies last got
-them (found by comparing bytes with the rows saved at the start). Only active particles and the
-copies they changed travel. After the
-density loop every rank checks that no h iteration, and no drifted support, outgrew the view; if
-one did, the active particles are restored, the view is rebuilt with a doubled margin and the
-stages are redone. Every particle sums its neighbours in the serial order, so the MPI result is
-bit-identical to the serial one, whatever the number of ranks.
+it sends, of its active particles, the fields that changed since their copies last got them (found
+by comparing bytes with the rows saved at the start). Only active particles and the copies they
+changed travel. After the density loop every rank checks that no h iteration, and no drifted
+support, outgrew the view; if one did, the active particles are restored, the view is rebuilt with
+a doubled margin and the stages are redone. Every particle sums its neighbours in the serial order,
+so the MPI result is bit-identical to the serial one, whatever the number of ranks.
+
+A rank that finishes a loop early does not wait for the others: the refresh before the force loop
+travels (in eagerly sent pieces, see `Exchange`) while the rank sums the forces of its interior
+particles, which have no copy within reach; likewise the time-step limiter's markers travel while
+it walks its own. Neither exchange needs a collective call.
 
 Snapshots are gathered to rank 0, which writes one file that reads as a serial snapshot; initial
 conditions are read by every rank for its own slice only. Restart files are not written under MPI.
@@ -46,6 +52,15 @@ from sphcore.simulation import RESORT_DRIFT_FRACTION
 
 #: Particles per box in the domain summaries a rank sends the others.
 BOX_CHUNK = 32
+#: Per-step cost of a particle, in particle-updates (measured on the 3D Sedov blast on 2 ranks:
+#: about 0.26 us of drift, re-sort and view upkeep per own particle and step against 11 us an update).
+STEP_COST = 0.025
+#: Largest message piece MPICH's shared-memory transport sends eagerly (measured: 8 000 bytes
+#: go at once, 12 000 wait for the receiver).
+EAGER_BYTES = 8000
+#: MPI tags of the refreshes between loops and of the time-step limiter's markers.
+REFRESH_TAG = 17
+LIMITER_TAG = 18
 
 
 class RowLayout:
@@ -91,6 +106,43 @@ class RowLayout:
                 for name, dt, comps in self.columns if particles.has(name)]
 
 
+class Exchange:
+    """Non-blocking messages between every pair of ranks that really travel while both compute.
+
+    A message goes in pieces of at most EAGER_BYTES, which MPI delivers eagerly (a larger message
+    waits for the receiver to enter MPI, so it would not overlap with anything). The first piece
+    starts with the message's length; the others are received when the exchange finishes, from
+    where they already wait."""
+
+    def __init__(self, comm, tag, messages, capacities, timers):
+        """messages / capacities: per other rank, the uint8 message to send it / the most bytes it
+        may send (the receive buffer)."""
+        self.comm, self.tag, self.timers = comm, tag, timers
+        self.requests, self.buffers, self.sent = [], {}, []
+        with timed(timers, "communication"):
+            for r, body in messages.items():
+                message = np.concatenate([np.array([body.size], dtype=np.int64).view(np.uint8), body])
+                self.sent.append(message)            # alive until the sends complete
+                for off in range(0, message.size, EAGER_BYTES):
+                    self.requests.append(comm.Isend([message[off:off + EAGER_BYTES], MPI.BYTE], dest=r, tag=tag))
+            for r, size in capacities.items():
+                buffer = np.empty(8 + size, dtype=np.uint8)
+                self.buffers[r] = (buffer, comm.Irecv([buffer[:EAGER_BYTES], MPI.BYTE], source=r, tag=tag))
+
+    def finish(self) -> dict:
+        """Wait for everything; returns per other rank the message it sent this one."""
+        got = {}
+        with timed(self.timers, "communication"):
+            for r, (buffer, first) in self.buffers.items():
+                first.Wait()
+                end = 8 + int(buffer[:8].view(np.int64)[0])
+                for off in range(EAGER_BYTES, end, EAGER_BYTES):
+                    self.comm.Recv([buffer[off:min(off + EAGER_BYTES, end)], MPI.BYTE], source=r, tag=self.tag)
+                got[r] = buffer[8:end]
+            MPI.Request.Waitall(self.requests)
+        return got
+
+
 class LocalView:
     """A rank's own particles and the copies of remote particles they may meet before the next
     re-sort, in the serial (key, id) order."""
@@ -104,6 +156,11 @@ class LocalView:
         self.exports = exports          # per rank: own indices it holds copies of (increasing)
         self.halo_slots = halo_slots    # per rank: view index of each copy of its particles, in its export order
         self.reach = reach              # per own particle: margin H + allowance when the view was built
+        # own particles no rank holds a copy of: no remote particle is within their force reach
+        # (the coverage checks after the density loop guarantee it), see MPIDomain._run_stages
+        self.interior = np.ones(len(reach), dtype=bool)
+        for e in exports:
+            self.interior[e] = False
         self.box_reach = box_reach      # per own particle: the reach of its box in the summary
         self.margin = margin
         self.drift0 = drift0            # the integrator's drift_since_sort when the view was built
@@ -117,8 +174,9 @@ class MPIDomain:
 
     comm                 an mpi4py communicator
     check_ids            debug mode: every step, check that each particle id lives on exactly one rank
-    imbalance_threshold  repartition at a re-sort when the ranks' particle-updates since the last
-                         partition (at least one per particle) exceed 1 + this times their mean
+    imbalance_threshold  repartition at a re-sort when the ranks' work since the last partition
+                         (updates plus STEP_COST per particle and step; at least one update per
+                         particle) exceeds 1 + this times their mean
     halo_margin          factor on supports when choosing halo particles (doubled on a miss)
     """
 
@@ -135,6 +193,7 @@ class MPIDomain:
         self.splits = None            # (size - 1,) uint64: rank r owns keys in [splits[r-1], splits[r])
         self._split_without_bins = False  # the splits were made before any particle had a time-step
         self.updates = 0              # particle-updates since the last partition
+        self.work = 0.0               # and the work (see STEP_COST)
         self.view = None              # the LocalView, built at every re-sort
         self._touched = None          # own particles changed outside the loops since the last loops
         self._timers = {"communication": 0.0, "halo_particles": 0, "halo_retries": 0,
@@ -163,9 +222,6 @@ class MPIDomain:
 
     def max(self, value):
         return self._scalar_reduce(value, MPI.MAX)
-
-    def any(self, flag) -> bool:
-        return self._scalar_reduce(bool(flag), MPI.LOR)
 
     def step_summary(self, bin_min, bin_max, updates, stop):
         rows = self.comm.allgather((bin_min, bin_max, updates, stop))
@@ -248,11 +304,11 @@ class MPIDomain:
         """View indices of received copies, from the senders' export positions."""
         return np.concatenate([self.view.halo_slots[r][export_pos[s]] for r, s in enumerate(sources)])
 
-    def _send_changed(self, selected, fields=None) -> None:
-        """Refresh, on every rank holding copies, the own particles flagged in `selected`: every
-        field, or those flagged in `fields` (a mask over the view's columns, the same on every rank)."""
+    def _send_changed(self, selected) -> None:
+        """Refresh every field of the own particles flagged in `selected` on every rank holding
+        copies of them."""
         v = self.view
-        columns = v.columns if fields is None else [c for c, keep in zip(v.columns, fields) if keep]
+        columns = v.columns
         idx, dest, pos = self._to_holders(selected)
         rows = np.empty((len(idx), sum(c.shape[1] for c in columns) + 8), dtype=np.uint8)
         pack_rows(columns, idx, rows)
@@ -274,17 +330,20 @@ class MPIDomain:
                 x_hi = self.max(float(p.x[:, k].max()) if p.n else -np.inf)
                 lo[k], span[k] = x_lo, max(x_hi - x_lo, 1e-300)
         keys = morton_keys(p.x, lo, span, p.dim)
-        counts = np.array(self.comm.allgather((self.updates, p.n)), dtype=np.float64)
-        updates = counts[:, 0]
+        counts = np.array(self.comm.allgather((self.updates, p.n, self.work)), dtype=np.float64)
+        work = counts[:, 2]
         # judge the balance only over at least one update per particle (a few steps say little)
-        imbalanced = (updates.sum() >= counts[:, 1].sum()
-                      and updates.max() > (1 + self.imbalance_threshold) * updates.mean())
+        imbalanced = (counts[:, 0].sum() >= counts[:, 1].sum()
+                      and work.max() > (1 + self.imbalance_threshold) * work.mean())
         if self.splits is None or self._split_without_bins or imbalanced:
-            # a particle's expected work: how often it is active (2^-bin)
-            self.splits = self._split(keys, np.ldexp(1.0, -p.time_bin.astype(np.int64)))
+            # a particle's expected work per unit time: its updates (2^-bin) and its share of
+            # the steps, which come at the rate of the shortest time-step
+            bins = p.time_bin.astype(np.int64)
+            b_min = self.min(int(bins.min()) if p.n else 127)
+            self.splits = self._split(keys, np.ldexp(1.0, -bins) + STEP_COST * np.ldexp(1.0, -b_min))
             # before the first time-steps every bin is 0: split again once they are known
             self._split_without_bins = self.max(int(p.time_bin.max()) if p.n else 0) == 0
-            self.updates = 0
+            self.updates, self.work = 0, 0.0
             self._timers["repartitions"] += 1
         dest = np.searchsorted(self.splits, keys, side="right")
         layout = RowLayout.of(p, [("sort_key", np.uint64, 1)])
@@ -403,11 +462,18 @@ class MPIDomain:
         if "convert" in stages:
             self._touched[:] = True
         self.updates += len(active)
+        self.work += len(active) + STEP_COST * sim.particles.n
 
     def _run_stages(self, sim, active, stages, saved) -> bool:
         """The stages in the view; False (on every rank) if the view did not cover an h iteration
-        or a drifted support. Between stages the active particles' copies get the fields that
-        changed on any rank since the copies last got them (`saved`: the rows at the start)."""
+        or a drifted support. After each stage but the last the active particles' copies get the
+        fields that changed since the copies last got them (`saved`: the rows at the start).
+
+        The refresh before the force loop overlaps with the force sums of the interior active
+        particles (those no other rank holds a copy of): the coverage checks guarantee that no
+        copy lies within their reach, so their sums never read a copy; the copies' h are zeroed
+        meanwhile so that the symmetric neighbour search cannot pick one up either. The rank
+        then waits only if another rank is still in its earlier loop after that work."""
         v = self.view
         m = v.particles
         gamma = sim.kernel.gamma
@@ -417,50 +483,123 @@ class MPIDomain:
         is_active[active] = True
         drift = 2.0 * (sim.drift_since_sort - v.drift0)      # two particles' drift since the build
         held = saved                                         # the active rows as their copies hold them
+        pending = None                                       # a refresh under way
         for k, stage in enumerate(stages):
             uncovered = 0
-            if stage == "density":
-                h_seen = np.zeros(m.n)
-                if act.size:
-                    sim.run_stage(v.hydro, v.tree, act, stage, h_seen)
-                gathered = np.all(gamma * h_seen[act] + drift <= v.box_reach[active])
-                exported = np.all(gamma * sim.particles.h + drift <= v.reach)
-                uncovered = int(not (gathered and exported))
-            elif act.size:
-                sim.run_stage(v.hydro, v.tree, act, stage)
-            send = k < len(stages) - 1
-            if stage != "density" and not send:
-                continue
-            # one reduction: did some view miss its h iteration, and which fields changed anywhere
-            changed = changed_columns(v.columns, rows, held) if send else []
-            flags = self._array_reduce(np.concatenate([[uncovered], changed]).astype(np.int64), MPI.MAX)
-            if flags[0]:
-                return False
-            if send:
-                self._send_changed(is_active, flags[1:].astype(bool))
+            if stage == "force" and pending is not None and act.size:
+                inner = v.interior[np.asarray(active, dtype=np.int64)]
+                if inner.any():
+                    self._interior_force(sim, act[inner])
+                if not self._finish_refresh(pending):
+                    return False
+                if not inner.all():
+                    sim.run_stage(v.hydro, v.tree, act[~inner], stage)
+            else:
+                if pending is not None and not self._finish_refresh(pending):
+                    return False
+                if stage == "density":
+                    h_seen = np.zeros(m.n)
+                    if act.size:
+                        sim.run_stage(v.hydro, v.tree, act, stage, h_seen)
+                    gathered = np.all(gamma * h_seen[act] + drift <= v.box_reach[active])
+                    exported = np.all(gamma * sim.particles.h + drift <= v.reach)
+                    uncovered = int(not (gathered and exported))
+                elif act.size:
+                    sim.run_stage(v.hydro, v.tree, act, stage)
+            pending = None
+            if k < len(stages) - 1:
+                pending = self._start_refresh(is_active, changed_columns(v.columns, rows, held), uncovered)
                 if k < len(stages) - 2:                      # another refresh follows
                     held = np.empty_like(saved)
                     pack_rows(v.columns, rows, held)
-        return True
+            elif stage == "density":                         # the last stage: only the check
+                if self._array_reduce(np.array([uncovered], dtype=np.int64), MPI.MAX)[0]:
+                    return False
+        return pending is None or self._finish_refresh(pending)
+
+    def _interior_force(self, sim, act) -> None:
+        """The force loop of interior active particles `act` (view indices) with the copies'
+        smoothing lengths zeroed, so that no copy can be a neighbour (see _run_stages)."""
+        v = self.view
+        h = v.particles.h
+        lo, hi = v.start, v.start + sim.particles.n
+        kept = np.concatenate([h[:lo], h[hi:]])
+        h[:lo] = 0.0
+        h[hi:] = 0.0
+        try:
+            sim.run_stage(v.hydro, v.tree, act, "force")
+        finally:
+            h[:lo] = kept[:lo]
+            h[hi:] = kept[lo:]
+
+    def _start_refresh(self, selected, changed, uncovered: int):
+        """Send, to every other rank, this rank's coverage flag and the changed columns (mask
+        `changed` over the view's columns) of its particles flagged in `selected` that the rank
+        holds copies of. Returns (flag, the Exchange) for _finish_refresh."""
+        v = self.view
+        changed = np.asarray(changed, dtype=bool)
+        columns = [c for c, keep in zip(v.columns, changed) if keep]
+        idx, dest, pos = self._to_holders(selected)
+        rows = np.empty((len(idx), sum(c.shape[1] for c in columns) + 8), dtype=np.uint8)
+        pack_rows(columns, idx, rows)
+        rows[:, -8:] = pos.view(np.uint8).reshape(-1, 8)
+        header = np.concatenate([[uncovered], changed]).astype(np.int64).view(np.uint8)
+        bounds = np.searchsorted(dest, np.arange(self.size + 1))     # dest is grouped by rank
+        others = [r for r in range(self.size) if r != self.rank]
+        messages = {r: np.concatenate([header, rows[bounds[r]:bounds[r + 1]].reshape(-1)]) for r in others}
+        capacities = {r: header.size + len(v.halo_slots[r]) * v.layout.row_bytes for r in others}
+        return uncovered, Exchange(self.comm, REFRESH_TAG, messages, capacities, self._timers)
+
+    def _finish_refresh(self, pending) -> bool:
+        """Complete a refresh of _start_refresh: unpack every rank's rows into its copies.
+        False (the same on every rank: each hears every flag) if some view was not covered."""
+        uncovered, exchange = pending
+        v = self.view
+        ok = not uncovered
+        header_bytes = 8 * (1 + len(v.columns))
+        for r, message in exchange.finish().items():
+            flags = message[:header_bytes].view(np.int64)
+            if flags[0]:
+                ok = False
+            columns = [c for c, keep in zip(v.columns, flags[1:]) if keep]
+            received = message[header_bytes:].reshape(-1, sum(c.shape[1] for c in columns) + 8)
+            export_pos = np.ascontiguousarray(received[:, -8:]).view(np.int64).reshape(-1)
+            unpack_rows(columns, v.halo_slots[r][export_pos], received)
+            self._timers["copies_refreshed"] += len(received)
+        return ok
 
     # -- time-step limiter, feedback targets, outputs, checks ------------------------------------
-    def limiter_marks(self, sim, markers) -> np.ndarray:
-        """Marks of this rank's particles from the markers of every rank within their reach: each
-        marker is sent (as its export position and new bin) to the ranks holding a copy of it."""
+    def limiter_marks(self, sim, starting) -> np.ndarray:
+        """Marks of this rank's particles from the particles starting a step now on every rank
+        within their reach: each starting particle's new bin goes to the ranks holding a copy of
+        it, and while those messages travel the rank walks its own markers. Only markers more than
+        2 bins below this rank's longest step can mark one of its particles."""
         v = self.view
         m = v.particles
         own = sim.particles
-        is_marker = np.zeros(own.n, dtype=bool)
-        is_marker[markers] = True
-        idx, dest, pos = self._to_holders(is_marker)
+        is_starting = np.zeros(own.n, dtype=bool)
+        is_starting[starting] = True
+        idx, dest, pos = self._to_holders(is_starting)
         rows = np.column_stack([pos, m.time_bin[idx].astype(np.int64)])
-        received, sources = self._alltoallv(rows, dest)
-        slots = np.concatenate([v.start + np.asarray(markers, dtype=np.int64),
-                                self._copy_slots(received[:, 0], sources)])
-        bins = np.concatenate([own.time_bin[markers], received[:, 1].astype(np.int8)])
+        bounds = np.searchsorted(dest, np.arange(self.size + 1))     # dest is grouped by rank
+        others = [r for r in range(self.size) if r != self.rank]
+        exchange = Exchange(self.comm, LIMITER_TAG, {r: rows[bounds[r]:bounds[r + 1]].reshape(-1).view(np.uint8) for r in others},
+                            {r: 16 * len(v.halo_slots[r]) for r in others}, self._timers)
+        bin_max = int(own.time_bin.max()) if own.n else 0
+        H = sim.kernel.gamma * m.h
         # positions have not changed since the force loop fitted the view's tree to them
-        marks = limiter_marks(v.tree, m.x, sim.kernel.gamma * m.h, m.time_bin, slots, bins,
-                              target_start=v.start, target_stop=v.start + own.n)
+        marks = np.full(m.n, 127, dtype=np.int8)
+
+        def walk(slots, bins):
+            keep = bins.astype(np.int64) + 2 < bin_max
+            if keep.any():
+                np.minimum(marks, limiter_marks(v.tree, m.x, H, m.time_bin, slots[keep], bins[keep],
+                                                target_start=v.start, target_stop=v.start + own.n), out=marks)
+
+        walk(v.start + np.asarray(starting, dtype=np.int64), own.time_bin[starting])
+        for r, message in exchange.finish().items():
+            got = message.view(np.int64).reshape(-1, 2)
+            walk(v.halo_slots[r][got[:, 0]], got[:, 1].astype(np.int8))
         return marks[v.start:v.start + own.n]
 
     def nearest_ids(self, particles, centre, count: int) -> np.ndarray:

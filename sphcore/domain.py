@@ -38,9 +38,6 @@ class SerialDomain:
     def max(self, value):
         return value
 
-    def any(self, flag) -> bool:
-        return bool(flag)
-
     def step_summary(self, bin_min: int, bin_max: int, updates: int, stop):
         """Smallest and largest bin, particle-updates and the stop request (a reason or None) of
         the step over all ranks: every rank stops at the same step."""
@@ -73,11 +70,16 @@ class SerialDomain:
         for stage in stages:
             sim.run_stage(sim.hydro, sim.tree, active, stage)
 
-    def limiter_marks(self, sim, markers) -> np.ndarray:
-        """Time-step limiter marks of every particle from the markers (indices) starting a step.
+    def limiter_marks(self, sim, starting) -> np.ndarray:
+        """Time-step limiter marks of every particle (127: none) from the particles `starting` a
+        step now. Only a particle more than 2 bins below the longest step can mark a neighbour.
         Positions have not changed since the step's force loop fitted the tree's boxes to them."""
         p = sim.particles
-        return limiter_marks(sim.tree, p.x, sim.kernel.gamma * p.h, p.time_bin, markers, p.time_bin[markers])
+        bins = p.time_bin
+        markers = starting[bins[starting].astype(np.int64) + 2 < (int(bins.max()) if p.n else 0)]
+        if markers.size == 0:
+            return np.full(p.n, 127, dtype=np.int8)
+        return limiter_marks(sim.tree, p.x, sim.kernel.gamma * p.h, bins, markers, bins[markers])
 
     def nearest_ids(self, particles, centre, count: int) -> np.ndarray:
         """Ids of the `count` particles nearest to `centre` (minimum image; ties in curve order)."""

@@ -271,12 +271,7 @@ class Simulation:
         """Wake up neighbours more than 2 bins above a particle starting a step now (section 4.2).
         Returns the inactive particles whose new step starts now (they join kick1)."""
         p = self.particles
-        # only a particle more than 2 bins below the longest step can mark a neighbour
-        bin_max = self.domain.max(int(p.time_bin.max()) if p.n else 0)
-        could_mark = starting[p.time_bin[starting].astype(np.int64) + 2 < bin_max]
-        if not self.domain.any(could_mark.size):
-            return could_mark
-        marks = self.domain.limiter_marks(self, could_mark)
+        marks = self.domain.limiter_marks(self, starting)
         marked = np.flatnonzero(marks < 127).astype(np.int32)
         if marked.size == 0:
             return marked
