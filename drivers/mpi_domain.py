@@ -29,10 +29,10 @@ support, outgrew the view; if one did, the active particles are restored, the vi
 a doubled margin and the stages are redone. Every particle sums its neighbours in the serial order,
 so the MPI result is bit-identical to the serial one, whatever the number of ranks.
 
-A rank that finishes a loop early does not wait for the others: the refresh before the force loop
-travels (in eagerly sent pieces, see `Exchange`) while the rank sums the forces of its interior
-particles, which have no copy within reach; likewise the time-step limiter's markers travel while
-it walks its own. Neither exchange needs a collective call.
+A rank that finishes a loop early does not wait for the others: the refresh before a gradient or
+force loop travels (in eagerly sent pieces, see `Exchange`) while the rank sums that loop for its
+interior particles, which have no copy within reach; likewise the time-step limiter's markers
+travel while it walks its own. Neither exchange needs a collective call.
 
 Snapshots are gathered to rank 0, which writes one file that reads as a serial snapshot; initial
 conditions are read by every rank for its own slice only. Restart files are not written under MPI.
@@ -469,11 +469,12 @@ class MPIDomain:
         or a drifted support. After each stage but the last the active particles' copies get the
         fields that changed since the copies last got them (`saved`: the rows at the start).
 
-        The refresh before the force loop overlaps with the force sums of the interior active
+        The refresh before a gradient or force loop overlaps with the sums of the interior active
         particles (those no other rank holds a copy of): the coverage checks guarantee that no
-        copy lies within their reach, so their sums never read a copy; the copies' h are zeroed
-        meanwhile so that the symmetric neighbour search cannot pick one up either. The rank
-        then waits only if another rank is still in its earlier loop after that work."""
+        copy lies within their reach, so their sums never read a copy; for the force loop the
+        copies' h are zeroed meanwhile so that the symmetric neighbour search cannot pick one up
+        either. The rank then waits only if another rank is still in its earlier loop after that
+        work."""
         v = self.view
         m = v.particles
         gamma = sim.kernel.gamma
@@ -486,14 +487,16 @@ class MPIDomain:
         pending = None                                       # a refresh under way
         for k, stage in enumerate(stages):
             uncovered = 0
-            if stage == "force" and pending is not None and act.size:
+            if stage in ("gradient", "force") and pending is not None and act.size:
                 inner = v.interior[np.asarray(active, dtype=np.int64)]
                 if inner.any():
-                    self._interior_force(sim, act[inner])
+                    self._interior_sums(sim, act[inner], stage)
                 if not self._finish_refresh(pending):
                     return False
                 if not inner.all():
-                    sim.run_stage(v.hydro, v.tree, act[~inner], stage)
+                    sim.run_stage(v.hydro, v.tree, act[~inner], stage, prepare=False)
+                if stage == "gradient":                      # once every gradient sum is done
+                    sim.run_stage(v.hydro, v.tree, act, "prepare_force")
             else:
                 if pending is not None and not self._finish_refresh(pending):
                     return False
@@ -517,17 +520,22 @@ class MPIDomain:
                     return False
         return pending is None or self._finish_refresh(pending)
 
-    def _interior_force(self, sim, act) -> None:
-        """The force loop of interior active particles `act` (view indices) with the copies'
-        smoothing lengths zeroed, so that no copy can be a neighbour (see _run_stages)."""
+    def _interior_sums(self, sim, act, stage) -> None:
+        """The gradient sums (without prepare_force) or the force loop of interior active
+        particles `act` (view indices) while the copies are not yet refreshed. Their gather
+        neighbours are all own particles; for the symmetric force search the copies' smoothing
+        lengths are zeroed meanwhile, so that no copy can be a neighbour (see _run_stages)."""
         v = self.view
+        if stage == "gradient":
+            sim.run_stage(v.hydro, v.tree, act, stage, prepare=False)
+            return
         h = v.particles.h
         lo, hi = v.start, v.start + sim.particles.n
         kept = np.concatenate([h[:lo], h[hi:]])
         h[:lo] = 0.0
         h[hi:] = 0.0
         try:
-            sim.run_stage(v.hydro, v.tree, act, "force")
+            sim.run_stage(v.hydro, v.tree, act, stage)
         finally:
             h[:lo] = kept[:lo]
             h[hi:] = kept[lo:]

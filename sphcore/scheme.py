@@ -89,9 +89,16 @@ class BoundScheme:
         loop template (sphcore/templates/loops.pxi)."""
         return self._mod.density(self._state, tree, active, h_seen)
 
-    def gradient(self, tree, active):
+    def gradient(self, tree, active, prepare: bool = True):
+        """Gradient loop, then prepare_force unless `prepare` is false (see prepare_force)."""
         if "gradient" in self.scheme.loops:
-            self._mod.gradient(self._state, tree, active)
+            self._mod.gradient(self._state, tree, active, prepare)
+
+    def prepare_force(self, active):
+        """prepare_force of the active particles, after gradient(..., prepare=False) calls on
+        parts of them."""
+        if "gradient" in self.scheme.loops:
+            self._mod.prepare_force(self._state, active)
 
     def force(self, tree, active):
         self._mod.force(self._state, tree, active)

@@ -156,18 +156,23 @@ class Simulation:
         self.particles = particles
         self.hydro = self.scheme.bind(particles, self.kernel, self.core_params, self.hydro.params, self.gamma)
 
-    def run_stage(self, hydro, tree, active, stage: str, h_seen=None) -> None:
-        """One hydro stage (sphcore.domain.STAGES) of `hydro` for the active particles, timed."""
+    def run_stage(self, hydro, tree, active, stage: str, h_seen=None, prepare: bool = True) -> None:
+        """One hydro stage (sphcore.domain.STAGES) of `hydro` for the active particles, timed.
+        `prepare` false: the gradient sums only (an MPI rank sums its interior particles first);
+        stage "prepare_force" then finishes them."""
         t0 = wallclock.perf_counter()
         if stage == "density":
             hydro.density(tree, active, h_seen)
         elif stage == "convert":
             hydro.convert_quantities()
         elif stage == "gradient":
-            hydro.gradient(tree, active)
+            hydro.gradient(tree, active, prepare)
+        elif stage == "prepare_force":
+            hydro.prepare_force(active)
         else:
             hydro.force(tree, active)
-        self.timers["density" if stage == "convert" else stage] += wallclock.perf_counter() - t0
+        timer = {"convert": "density", "prepare_force": "gradient"}.get(stage, stage)
+        self.timers[timer] += wallclock.perf_counter() - t0
 
     # -- outputs ---------------------------------------------------------------------------------
     def hydro_scheme_attributes(self) -> dict:

@@ -97,14 +97,14 @@ cdef int gradient_pass(Ctx* x, const TreeData* t, const int* groups, int n_group
     return -failed[0]
 
 
-def gradient(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
-    """Gradient loop for the active particles, then their prepare_force hook."""
+def gradient(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, bint prepare=True):
+    """Gradient loop for the active particles, then (unless `prepare` is false: a caller that
+    splits the active particles runs prepare_force once every part is summed) their prepare_force
+    hook."""
     cdef Ctx* x = &state.x
     flags = state.flags
     cdef unsigned char[::1] fl = flags
-    cdef int[::1] act = active
     cdef int[::1] groups = active_groups(tree, active)
-    cdef int k
     cdef DensityLists* lists = &state.lists
     if groups.shape[0] == 0:
         return
@@ -121,6 +121,16 @@ def gradient(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
                     raise MemoryError("gradient loop: out of memory for neighbour candidates")
     finally:
         flags[active] = 0
+    if prepare:
+        prepare_force(state, active)
+
+
+def prepare_force(SchemeState state, cnp.ndarray[int, ndim=1] active):
+    """The prepare_force hook of the active particles, once all their gradient sums are done (it
+    may change fields that neighbours' gradient sums read)."""
+    cdef Ctx* x = &state.x
+    cdef int[::1] act = active
+    cdef int k
     with nogil:
         for k in prange(act.shape[0], schedule="static"):
             scheme_prepare_force(x, act[k])
