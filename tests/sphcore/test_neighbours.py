@@ -156,6 +156,43 @@ def test_gradient_reuses_density_lists_only_while_valid(tmp_path, scheme):
             np.testing.assert_array_equal(v, b[k], err_msg=f"{name}: {k}")
 
 
+@pytest.mark.parametrize("scheme", ["sphenix", "anarchy-pe"])
+def test_gradient_in_parts_then_prepare_force_equals_one_call(tmp_path, scheme):
+    """gradient(..., prepare=False) on two interleaved halves of the particles, then prepare_force
+    on all (how an MPI rank sums its interior particles while the refresh travels), gives the
+    one-call results bit for bit. For SPHENIX, whose gradient sums read the neighbours' viscosity
+    alpha that prepare_force updates, running prepare_force inside the first part would not."""
+    from sphcore.config import load_scene
+    from sphcore.problems import get_problem
+    from sphcore.scheme import get_scheme
+    from sphcore.simulation import Simulation
+
+    def run(name, gradient):
+        scene = load_scene(str(SOD_3D), ["InitialConditions:resolution=20"], scheme,
+                           scheme_lookup=get_scheme, problem_lookup=get_problem)
+        sim = Simulation(scene, tmp_path / name, overwrite=True, progress=False)
+        sim.initialise()
+        sim.advance()                          # switches that have moved off their start values
+        everyone = sim.all_active
+        sim.hydro.density(sim.tree, everyone)
+        gradient(sim, everyone)
+        return {k: sim.particles[k].copy() for k in sim.particles.field_names()}
+
+    def parts(sim, everyone, prepare_each):
+        for part in (np.ascontiguousarray(everyone[0::2]), np.ascontiguousarray(everyone[1::2])):
+            sim.hydro.gradient(sim.tree, part, prepare=prepare_each)
+        if not prepare_each:
+            sim.hydro.prepare_force(everyone)
+
+    whole = run("whole", lambda sim, a: sim.hydro.gradient(sim.tree, a))
+    split = run("split", lambda sim, a: parts(sim, a, False))
+    for k, v in whole.items():
+        np.testing.assert_array_equal(split[k], v, err_msg=k)
+    if scheme == "sphenix":
+        early = run("early", lambda sim, a: parts(sim, a, True))
+        assert not np.array_equal(early["alpha_V_maxngb"], whole["alpha_V_maxngb"])
+
+
 def _random_tree(seed, n=1200, periodic=True):
     rng = np.random.default_rng(seed)
     box = np.array([1.0, 0.8, 1.2])
