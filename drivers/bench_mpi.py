@@ -1,11 +1,12 @@
 """`sph bench --mpi`: the 3D Sedov blast on 1, 2 and 4 MPI ranks (one OpenMP thread each).
 
-Each configuration runs `--repeats` times in its own `mpiexec` (1 rank: the serial driver, no MPI);
-the rank counts take turns (1, 2, 4, 1, 2, 4, ...) so that the ratios are measured side by side
-under the same machine load; the table gives medians and the range of wall times. By default the
-runs go to the scene's own end time. Columns: time per step, speed-up over one rank, the
-communication share (time inside MPI calls, waiting included, over the wall time, mean over ranks)
-and the load imbalance (largest over mean of the ranks' hydro-loop times, minus 1).
+Each configuration runs `--repeats` times in its own `mpiexec -bind-to core` (1 rank: the serial
+driver, no MPI); the rank counts take turns (1, 2, 4, 1, 2, 4, ...) so that the ratios are
+measured side by side under the same machine load; the table gives medians and the range of wall
+times. By default the runs go to the scene's own end time. Columns: time per step, speed-up over
+one rank, the communication share (time inside MPI calls, waiting included, over the wall time,
+mean over ranks) and the load imbalance (largest over mean of the ranks' hydro-loop times,
+minus 1).
 """
 from __future__ import annotations
 
@@ -35,8 +36,8 @@ def run_once(scheme: str, ranks: int, resolution: int, time_end: float, out: Pat
            "--overwrite", "--output-dir", str(out), "--summary-json", str(summary),
            "--set", f"InitialConditions:resolution={resolution}", "--set", f"TimeIntegration:time_end={time_end}",
            "--set", f"Snapshots:time_first={time_end}"]
-    if ranks > 1:
-        cmd = [str(BIN / "mpiexec"), "-n", str(ranks), *cmd]
+    if ranks > 1:                                 # each rank on a core of its own, as on a cluster
+        cmd = [str(BIN / "mpiexec"), "-bind-to", "core", "-n", str(ranks), *cmd]
     done = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
     if done.returncode != 0:
         raise BenchRunFailed(f"sph: error: a benchmark run failed: {' '.join(cmd)}\n{done.stderr[-2000:]}")
