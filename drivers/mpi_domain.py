@@ -186,6 +186,7 @@ class MPIDomain:
                  halo_margin: float = DEFAULT_HALO_MARGIN):
         self.comm = comm
         self.rank, self.size = comm.rank, comm.size
+        self.others = [r for r in range(self.size) if r != self.rank]
         self.is_root = self.rank == 0
         self.check = check_ids
         self.imbalance_threshold = imbalance_threshold
@@ -304,18 +305,32 @@ class MPIDomain:
         """View indices of received copies, from the senders' export positions."""
         return np.concatenate([self.view.halo_slots[r][export_pos[s]] for r, s in enumerate(sources)])
 
-    def _send_changed(self, selected) -> None:
-        """Refresh every field of the own particles flagged in `selected` on every rank holding
-        copies of them."""
-        v = self.view
-        columns = v.columns
+    def _holder_rows(self, selected, columns):
+        """For the own particles flagged in `selected`, one row per rank holding a copy: the bytes
+        of `columns`, then the particle's position in that rank's export list; and each row's
+        rank (the rows are grouped by it)."""
         idx, dest, pos = self._to_holders(selected)
         rows = np.empty((len(idx), sum(c.shape[1] for c in columns) + 8), dtype=np.uint8)
         pack_rows(columns, idx, rows)
         rows[:, -8:] = pos.view(np.uint8).reshape(-1, 8)
+        return rows, dest
+
+    def _per_rank(self, rows, dest, header=None) -> dict:
+        """Rows grouped by their rank `dest` as one uint8 message for each other rank, each
+        message starting with `header` (uint8) if given."""
+        bounds = np.searchsorted(dest, np.arange(self.size + 1))
+        head = [header] if header is not None else []
+        return {r: np.concatenate(head + [rows[bounds[r]:bounds[r + 1]].reshape(-1).view(np.uint8)])
+                for r in self.others}
+
+    def _send_changed(self, selected) -> None:
+        """Refresh every field of the own particles flagged in `selected` on every rank holding
+        copies of them."""
+        v = self.view
+        rows, dest = self._holder_rows(selected, v.columns)
         received, sources = self._alltoallv(rows, dest)
         export_pos = np.ascontiguousarray(received[:, -8:]).view(np.int64).reshape(-1)
-        unpack_rows(columns, self._copy_slots(export_pos, sources), received)
+        unpack_rows(v.columns, self._copy_slots(export_pos, sources), received)
         self._timers["copies_refreshed"] += len(received)
 
     # -- ordering, partition, migration and the local view ---------------------------------------
@@ -546,17 +561,11 @@ class MPIDomain:
         holds copies of. Returns (flag, the Exchange) for _finish_refresh."""
         v = self.view
         changed = np.asarray(changed, dtype=bool)
-        columns = [c for c, keep in zip(v.columns, changed) if keep]
-        idx, dest, pos = self._to_holders(selected)
-        rows = np.empty((len(idx), sum(c.shape[1] for c in columns) + 8), dtype=np.uint8)
-        pack_rows(columns, idx, rows)
-        rows[:, -8:] = pos.view(np.uint8).reshape(-1, 8)
+        rows, dest = self._holder_rows(selected, [c for c, keep in zip(v.columns, changed) if keep])
         header = np.concatenate([[uncovered], changed]).astype(np.int64).view(np.uint8)
-        bounds = np.searchsorted(dest, np.arange(self.size + 1))     # dest is grouped by rank
-        others = [r for r in range(self.size) if r != self.rank]
-        messages = {r: np.concatenate([header, rows[bounds[r]:bounds[r + 1]].reshape(-1)]) for r in others}
-        capacities = {r: header.size + len(v.halo_slots[r]) * v.layout.row_bytes for r in others}
-        return uncovered, Exchange(self.comm, REFRESH_TAG, messages, capacities, self._timers)
+        capacities = {r: header.size + len(v.halo_slots[r]) * v.layout.row_bytes for r in self.others}
+        return uncovered, Exchange(self.comm, REFRESH_TAG, self._per_rank(rows, dest, header), capacities,
+                                   self._timers)
 
     def _finish_refresh(self, pending) -> bool:
         """Complete a refresh of _start_refresh: unpack every rank's rows into its copies.
@@ -589,10 +598,8 @@ class MPIDomain:
         is_starting[starting] = True
         idx, dest, pos = self._to_holders(is_starting)
         rows = np.column_stack([pos, m.time_bin[idx].astype(np.int64)])
-        bounds = np.searchsorted(dest, np.arange(self.size + 1))     # dest is grouped by rank
-        others = [r for r in range(self.size) if r != self.rank]
-        exchange = Exchange(self.comm, LIMITER_TAG, {r: rows[bounds[r]:bounds[r + 1]].reshape(-1).view(np.uint8) for r in others},
-                            {r: 16 * len(v.halo_slots[r]) for r in others}, self._timers)
+        exchange = Exchange(self.comm, LIMITER_TAG, self._per_rank(rows, dest),
+                            {r: 16 * len(v.halo_slots[r]) for r in self.others}, self._timers)
         bin_max = int(own.time_bin.max()) if own.n else 0
         H = sim.kernel.gamma * m.h
         # positions have not changed since the force loop fitted the view's tree to them

@@ -278,9 +278,10 @@ def test_curve_order_sorts_by_key_then_id(ties):
     (the fast path must fall back to the ids when keys repeat)."""
     rng = np.random.default_rng(3 + ties)
     n = 5000
-    keys = rng.integers(0, 40 if ties else 2**62, n, dtype=np.uint64)
-    keys[rng.integers(0, n, 200)] = keys[0]          # a run of equal keys in either case
-    if not ties:
+    keys = rng.integers(0, 2**62, n, dtype=np.uint64)
+    if ties:
+        keys[rng.integers(0, n, 200)] = keys[0]      # 200 particles share one key
+    else:
         keys = np.unique(keys)
         rng.shuffle(keys)
     ids = rng.permutation(keys.size).astype(np.int64)
