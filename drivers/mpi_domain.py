@@ -1,12 +1,15 @@
 """MPI domain decomposition with mpi4py: `mpiexec -n N sph run SCENE.yml`.
 
-Ranks own contiguous ranges of the Morton curve, chosen so that each range carries the same
-expected work: a particle costs an update each time its time-step bin makes it active, and
-`STEP_COST` updates each step (drift, re-sorts, its part of the view). At every re-sort (after
-drifts, when the integrator re-orders the particles) the keys are recomputed and particles whose
-key left their rank's range migrate; the ranges themselves are recomputed when the work since the
-last partition (once there are at least as many particle-updates as particles) is imbalanced by
-more than `imbalance_threshold`, and once at the first re-sort, because the first partition is
+Ranks own contiguous ranges of the Morton curve, chosen so that the steps take the least time:
+a particle costs an update each time its time-step bin makes it active, and `STEP_COST` updates
+each step (drift, re-sorts, its part of the view), and since the ranks meet several times a step,
+a step lasts as long as its busiest rank. Of the splits that balance the expected work and those
+that balance the active particles of each kind of step, the one with the cheapest cycle of steps
+wins (see `MPIDomain._partition`). At every re-sort (after drifts, when the integrator re-orders
+the particles) the keys are recomputed and particles whose key left their rank's range migrate;
+the ranges themselves are recomputed when the steps since the last partition (once there are at
+least as many particle-updates as particles) took more than 1 + `imbalance_threshold` times as
+long as balanced steps would have, and once at the first re-sort, because the first partition is
 made before any particle has a time-step.
 
 At every re-sort each rank also builds its *local view*: its own particles plus copies of every
@@ -174,9 +177,9 @@ class MPIDomain:
 
     comm                 an mpi4py communicator
     check_ids            debug mode: every step, check that each particle id lives on exactly one rank
-    imbalance_threshold  repartition at a re-sort when the ranks' work since the last partition
-                         (updates plus STEP_COST per particle and step; at least one update per
-                         particle) exceeds 1 + this times their mean
+    imbalance_threshold  repartition at a re-sort when the steps since the last partition (at
+                         least one update per particle), each as long as its busiest rank's
+                         updates plus STEP_COST per particle, exceed 1 + this times their mean
     halo_margin          factor on supports when choosing halo particles (doubled on a miss)
     """
 
@@ -193,8 +196,8 @@ class MPIDomain:
         self.halo_margin = halo_margin
         self.splits = None            # (size - 1,) uint64: rank r owns keys in [splits[r-1], splits[r])
         self._split_without_bins = False  # the splits were made before any particle had a time-step
-        self.updates = 0              # particle-updates since the last partition
-        self.work = 0.0               # and the work (see STEP_COST)
+        self._loads = []              # per step since the last re-sort: (active, own) particles
+        self._balance = np.zeros(3)   # since the last partition: busiest and mean work, updates
         self.view = None              # the LocalView, built at every re-sort
         self._touched = None          # own particles changed outside the loops since the last loops
         self._timers = {"communication": 0.0, "halo_particles": 0, "halo_retries": 0,
@@ -345,20 +348,11 @@ class MPIDomain:
                 x_hi = self.max(float(p.x[:, k].max()) if p.n else -np.inf)
                 lo[k], span[k] = x_lo, max(x_hi - x_lo, 1e-300)
         keys = morton_keys(p.x, lo, span, p.dim)
-        counts = np.array(self.comm.allgather((self.updates, p.n, self.work)), dtype=np.float64)
-        work = counts[:, 2]
-        # judge the balance only over at least one update per particle (a few steps say little)
-        imbalanced = (counts[:, 0].sum() >= counts[:, 1].sum()
-                      and work.max() > (1 + self.imbalance_threshold) * work.mean())
-        if self.splits is None or self._split_without_bins or imbalanced:
-            # a particle's expected work per unit time: its updates (2^-bin) and its share of
-            # the steps, which come at the rate of the shortest time-step
-            bins = p.time_bin.astype(np.int64)
-            b_min = self.min(int(bins.min()) if p.n else 127)
-            self.splits = self._split(keys, np.ldexp(1.0, -bins) + STEP_COST * np.ldexp(1.0, -b_min))
+        if self.splits is None or self._split_without_bins or self._imbalanced(p.n):
+            self.splits = self._partition(keys, p.time_bin.astype(np.int64))
             # before the first time-steps every bin is 0: split again once they are known
             self._split_without_bins = self.max(int(p.time_bin.max()) if p.n else 0) == 0
-            self.updates, self.work = 0, 0.0
+            self._loads, self._balance = [], np.zeros(3)
             self._timers["repartitions"] += 1
         dest = np.searchsorted(self.splits, keys, side="right")
         layout = RowLayout.of(p, [("sort_key", np.uint64, 1)])
@@ -378,19 +372,67 @@ class MPIDomain:
         unpack_rows(columns, slot[stay.size:], received)
         self._build_view(sim, new, new_keys[order], self.halo_margin)
 
-    def _split(self, keys, weights) -> np.ndarray:
-        """Keys splitting the curve into `size` ranges of equal total weight (bisection on the key
-        value, one small allreduce per bit)."""
+    def _imbalanced(self, n_own: int) -> bool:
+        """Whether the steps since the last partition took more than 1 + imbalance_threshold
+        times as long as balanced ones would have, in the work model of _partition; judged only
+        over at least one update per particle (a few steps say little). Folds the steps since the
+        last re-sort into the running sums."""
+        mine = np.array(self._loads, dtype=np.float64).reshape(-1, 2)
+        loads = np.empty((self.size,) + mine.shape)
+        self.comm.Allgather(mine, loads)
+        self._loads = []
+        busiest = loads[:, :, 0].max(axis=0).sum() + STEP_COST * loads[:, :, 1].max(axis=0).sum()
+        mean = (loads[:, :, 0].sum() + STEP_COST * loads[:, :, 1].sum()) / self.size
+        self._balance += [busiest, mean, loads[:, :, 0].sum()]
+        total = self._array_reduce(np.array([float(n_own)]), MPI.SUM)[0]
+        busiest, mean, updates = self._balance
+        return updates >= total and busiest > (1 + self.imbalance_threshold) * mean
+
+    def _partition(self, keys, bins) -> np.ndarray:
+        """Splits of the curve for the particles' current keys and time-step bins that minimise
+        the modelled wall time of a cycle of steps. Ranks meet several times a step, so a step
+        takes as long as its busiest rank: the cost of a cycle is, summed over the steps of the
+        cycle, the largest number of active particles on a rank (a step that ends bin L activates
+        every bin <= L) plus STEP_COST times the largest number of particles. Candidates: the
+        splits that balance the expected work (updates plus STEP_COST per particle and step) and
+        those that balance each step's active particles; the cheapest wins (ties: the first)."""
+        b_min = self.min(int(bins.min()) if bins.size else 127)
+        b_max = self.max(int(bins.max()) if bins.size else 0)
+        levels = np.arange(b_min, max(b_max, b_min) + 1)
+        # fraction of a cycle's steps whose active bins are exactly those <= L
+        freq = np.ldexp(1.0, b_min - levels - 1)
+        freq[-1] *= 2.0
         order = np.argsort(keys, kind="stable")
-        k_sorted = keys[order]
-        cum = np.concatenate([[0.0], np.cumsum(weights[order])])
-        total = self.sum(float(cum[-1]))
-        targets = total * np.arange(1, self.size) / self.size
-        lo = np.zeros(self.size - 1, dtype=np.uint64)
-        hi = np.full(self.size - 1, np.uint64(1) << np.uint64(63), dtype=np.uint64)
+        k_sorted, b_sorted = keys[order], bins[order]
+        active = (b_sorted[:, None] <= levels[None, :]).astype(np.float64)
+        work = np.ldexp(1.0, -b_sorted) + STEP_COST * np.ldexp(1.0, -b_min)
+        candidates = self._split(k_sorted, np.column_stack([work, active]))
+        # per candidate: each rank's active particles per level and its particle count
+        cum = np.zeros((len(keys) + 1, len(levels) + 1))
+        cum[1:, :-1] = np.cumsum(active, axis=0)
+        cum[1:, -1] = np.arange(1, len(keys) + 1)
+        edges = np.searchsorted(k_sorted, candidates, side="left")          # (candidates, size - 1)
+        at = np.concatenate([np.zeros((len(candidates), 1), dtype=np.int64), edges,
+                             np.full((len(candidates), 1), len(keys))], axis=1)
+        per_rank = self._array_reduce(np.ascontiguousarray(np.diff(cum[at], axis=1)), MPI.SUM)
+        busiest = per_rank.max(axis=1)                                      # (candidates, levels + 1)
+        cost = busiest[:, :-1] @ freq + STEP_COST * busiest[:, -1]
+        return candidates[int(np.argmin(cost))]
+
+    def _split(self, k_sorted, weights) -> np.ndarray:
+        """For every column of `weights` (particles in the order of the sorted keys `k_sorted`),
+        the keys splitting the curve into `size` ranges of equal total weight: (columns, size - 1),
+        by bisection on the key value, one small allreduce per bit."""
+        cum = np.zeros((len(k_sorted) + 1, weights.shape[1]))
+        cum[1:] = np.cumsum(weights, axis=0)
+        total = self._array_reduce(np.ascontiguousarray(cum[-1]), MPI.SUM)
+        targets = total[:, None] * (np.arange(1, self.size) / self.size)[None, :]
+        columns = np.arange(weights.shape[1])[:, None]
+        lo = np.zeros(targets.shape, dtype=np.uint64)
+        hi = np.full(targets.shape, np.uint64(1) << np.uint64(63), dtype=np.uint64)
         for _ in range(64):
             mid = lo + (hi - lo) // np.uint64(2)
-            below = self._array_reduce(cum[np.searchsorted(k_sorted, mid, side="left")], MPI.SUM)
+            below = self._array_reduce(cum[np.searchsorted(k_sorted, mid, side="left"), columns], MPI.SUM)
             left = below >= targets
             hi = np.where(left, mid, hi)
             lo = np.where(left, lo, mid + np.uint64(1))
@@ -476,8 +518,7 @@ class MPIDomain:
         self._touched[active] = True
         if "convert" in stages:
             self._touched[:] = True
-        self.updates += len(active)
-        self.work += len(active) + STEP_COST * sim.particles.n
+        self._loads.append((len(active), sim.particles.n))
 
     def _run_stages(self, sim, active, stages, saved) -> bool:
         """The stages in the view; False (on every rank) if the view did not cover an h iteration

@@ -194,3 +194,45 @@ def test_ctrl_c_stops_every_rank_cleanly(tmp_path):
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "stopped (SIGINT)" in out
+
+
+PARTITION_SCRIPT = """
+import json, sys
+import numpy as np
+from mpi4py import MPI
+from drivers.mpi_domain import STEP_COST, MPIDomain
+comm = MPI.COMM_WORLD
+# 1000 particles along the curve: the first 100 on the shortest step (bin 1), the rest on bin 4;
+# every other particle lives on each rank (the partition needs no order among ranks)
+keys = (np.arange(1000, dtype=np.uint64) << np.uint64(50))[comm.rank::2]
+bins = np.where(np.arange(1000) < 100, 1, 4)[comm.rank::2]
+split = MPIDomain(comm)._partition(keys, bins)
+if comm.rank == 0:
+    print(json.dumps({"split": int(split[0]), "step_cost": STEP_COST}))
+"""
+
+
+def test_partition_minimises_the_cycle_of_steps(tmp_path):
+    """100 particles on bin 1 and 900 on bin 4, on 2 ranks: a cycle of 8 shortest steps has 7 with
+    only the 100 active and one with all 1000. Balancing the expected updates (2^-bin) would cut
+    after about 200 particles: one rank does all the frequent steps and most of the big one. The
+    cheapest cycle (the step-weighted busiest rank, checked here against every cut) halves the
+    particles instead: the frequent steps cannot get shorter than 100 once one rank has all their
+    particles, but the big step halves (the cycle is 21% shorter)."""
+    script = tmp_path / "partition.py"
+    script.write_text(PARTITION_SCRIPT)
+    done = subprocess.run([str(BIN / "mpiexec"), "-n", "2", sys.executable, str(script)], capture_output=True,
+                          text=True, timeout=120, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert done.returncode == 0, done.stderr
+    got = json.loads(done.stdout)
+    below = int(np.searchsorted(np.arange(1000, dtype=np.uint64) << np.uint64(50), np.uint64(got["split"])))
+
+    def cycle(cut):          # 7 of 8 steps: bin 1 only; 1 of 8: everyone (plus the per-step cost)
+        small = max(min(cut, 100), 100 - min(cut, 100))
+        return 7 / 8 * small + 1 / 8 * max(cut, 1000 - cut) + got["step_cost"] * max(cut, 1000 - cut)
+
+    best = min(range(1001), key=cycle)
+    assert below == best == 500
+    work = np.where(np.arange(1000) < 100, 2.0 ** -1, 2.0 ** -4) + got["step_cost"] * 2.0 ** -1
+    balanced = int(np.searchsorted(np.cumsum(work), work.sum() / 2))
+    assert 190 < balanced < 220 and cycle(below) < 0.85 * cycle(balanced)
