@@ -23,10 +23,11 @@ time-steps write the view directly.
 
 Between re-sorts the view persists. Each rank drifts the whole view, copies included (the drift is
 the same compiled arithmetic on the same values, so the copies stay bit-identical to their owners).
-Before the loops of a step, an owner sends the particles it changed outside drifts (those kicked
-since the last loops: time-step changes, the limiter, feedback all come with a kick); between loops
-it sends, of its active particles, the fields that changed since their copies last got them (found
-by comparing bytes with the rows saved at the start). Only active particles and the copies they
+At the end of a step, with the step summary, an owner sends the particles it changed outside drifts
+(those kicked since the last loops: the active ones, time-step changes, the limiter, feedback all
+come with a kick), before the next drift; between loops it sends, of its active particles, the
+fields that changed since their copies last got them (found by comparing bytes with the rows saved
+at the start). Only active particles and the copies they
 changed travel. After the density loop every rank checks that no h iteration, and no drifted
 support, outgrew the view; if one did, the active particles are restored, the view is rebuilt with
 a doubled margin and the stages are redone. Every particle sums its neighbours in the serial order,
@@ -115,22 +116,24 @@ class Exchange:
     A message goes in pieces of at most EAGER_BYTES, which MPI delivers eagerly (a larger message
     waits for the receiver to enter MPI, so it would not overlap with anything). The first piece
     starts with the message's length; the others are received when the exchange finishes, from
-    where they already wait."""
+    where they already wait. With `eager` false a message goes whole (fewer calls, for an exchange
+    that finishes right after a collective call, in which MPI moves it anyway)."""
 
-    def __init__(self, comm, tag, messages, capacities, timers):
+    def __init__(self, comm, tag, messages, capacities, timers, eager: bool = True):
         """messages / capacities: per other rank, the uint8 message to send it / the most bytes it
         may send (the receive buffer)."""
         self.comm, self.tag, self.timers = comm, tag, timers
+        piece = self.piece = EAGER_BYTES if eager else 1 << 62
         self.requests, self.buffers, self.sent = [], {}, []
         with timed(timers, "communication"):
             for r, body in messages.items():
                 message = np.concatenate([np.array([body.size], dtype=np.int64).view(np.uint8), body])
                 self.sent.append(message)            # alive until the sends complete
-                for off in range(0, message.size, EAGER_BYTES):
-                    self.requests.append(comm.Isend([message[off:off + EAGER_BYTES], MPI.BYTE], dest=r, tag=tag))
+                for off in range(0, message.size, piece):
+                    self.requests.append(comm.Isend([message[off:off + piece], MPI.BYTE], dest=r, tag=tag))
             for r, size in capacities.items():
                 buffer = np.empty(8 + size, dtype=np.uint8)
-                self.buffers[r] = (buffer, comm.Irecv([buffer[:EAGER_BYTES], MPI.BYTE], source=r, tag=tag))
+                self.buffers[r] = (buffer, comm.Irecv([buffer[:piece], MPI.BYTE], source=r, tag=tag))
 
     def finish(self) -> dict:
         """Wait for everything; returns per other rank the message it sent this one."""
@@ -139,8 +142,8 @@ class Exchange:
             for r, (buffer, first) in self.buffers.items():
                 first.Wait()
                 end = 8 + int(buffer[:8].view(np.int64)[0])
-                for off in range(EAGER_BYTES, end, EAGER_BYTES):
-                    self.comm.Recv([buffer[off:min(off + EAGER_BYTES, end)], MPI.BYTE], source=r, tag=self.tag)
+                for off in range(self.piece, end, self.piece):
+                    self.comm.Recv([buffer[off:min(off + self.piece, end)], MPI.BYTE], source=r, tag=self.tag)
                 got[r] = buffer[8:end]
             MPI.Request.Waitall(self.requests)
         return got
@@ -200,6 +203,9 @@ class MPIDomain:
         self._balance = np.zeros(3)   # since the last partition: busiest and mean work, updates
         self.view = None              # the LocalView, built at every re-sort
         self._touched = None          # own particles changed outside the loops since the last loops
+        # every copy holds its owner's fields (after a step summary or a view build; the same on
+        # every rank): the next loops need not refresh the touched particles first
+        self._copies_current = False
         self._timers = {"communication": 0.0, "halo_particles": 0, "halo_retries": 0,
                         "repartitions": 0, "migrated": 0, "copies_refreshed": 0}
 
@@ -228,7 +234,20 @@ class MPIDomain:
         return self._scalar_reduce(value, MPI.MAX)
 
     def step_summary(self, bin_min, bin_max, updates, stop):
+        """The step's summary over all ranks (see SerialDomain.step_summary). Every own particle
+        changed since the last loops (the active ones, and those the limiter, feedback or a
+        synchronisation kicked) also refreshes its copies here: the rows go out, in eager pieces,
+        before the summary's allgather and are unpacked after it, so the ranks meet once, and the
+        next loops start without an exchange."""
+        pending = None
+        if self.view is not None:
+            pending = self._start_refresh(self._touched, np.ones(len(self.view.columns), dtype=bool), 0,
+                                          eager=False)
+            self._touched[:] = False
         rows = self.comm.allgather((bin_min, bin_max, updates, stop))
+        if pending is not None:
+            self._finish_refresh(pending)
+            self._copies_current = True
         reasons = [r[3] for r in rows if r[3] is not None]
         return (min(r[0] for r in rows), max(r[1] for r in rows), sum(r[2] for r in rows),
                 reasons[0] if reasons else None)
@@ -489,6 +508,7 @@ class MPIDomain:
         self.view = LocalView(full, start, hydro, tree, exports, halo_slots, reach,
                               np.repeat(R, BOX_CHUNK)[:n_own], margin, sim.drift_since_sort)
         self._touched = np.zeros(n_own, dtype=bool)
+        self._copies_current = True
         self._timers["halo_particles"] += len(received)
 
     # -- the integrator's hooks ------------------------------------------------------------------
@@ -505,7 +525,10 @@ class MPIDomain:
 
     def loops(self, sim, active, stages) -> None:
         """Run the stages on this rank's active particles in its view (see the module doc)."""
-        self._send_changed(self._touched)
+        if not self._copies_current:              # after the start-up, which has no step summary
+            self._send_changed(self._touched)
+        elif self._touched.any():
+            raise RunError("MPI decomposition: particles changed between the step summary and the loops")
         self._touched[:] = False
         v = self.view
         act = (v.start + np.asarray(active, dtype=np.int64))
@@ -518,6 +541,7 @@ class MPIDomain:
         self._touched[active] = True
         if "convert" in stages:
             self._touched[:] = True
+        self._copies_current = False
         self._loads.append((len(active), sim.particles.n))
 
     def _run_stages(self, sim, active, stages, saved) -> bool:
@@ -596,7 +620,7 @@ class MPIDomain:
             h[:lo] = kept[:lo]
             h[hi:] = kept[lo:]
 
-    def _start_refresh(self, selected, changed, uncovered: int):
+    def _start_refresh(self, selected, changed, uncovered: int, eager: bool = True):
         """Send, to every other rank, this rank's coverage flag and the changed columns (mask
         `changed` over the view's columns) of its particles flagged in `selected` that the rank
         holds copies of. Returns (flag, the Exchange) for _finish_refresh."""
@@ -606,7 +630,7 @@ class MPIDomain:
         header = np.concatenate([[uncovered], changed]).astype(np.int64).view(np.uint8)
         capacities = {r: header.size + len(v.halo_slots[r]) * v.layout.row_bytes for r in self.others}
         return uncovered, Exchange(self.comm, REFRESH_TAG, self._per_rank(rows, dest, header), capacities,
-                                   self._timers)
+                                   self._timers, eager)
 
     def _finish_refresh(self, pending) -> bool:
         """Complete a refresh of _start_refresh: unpack every rank's rows into its copies.
