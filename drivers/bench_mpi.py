@@ -4,7 +4,9 @@ Each configuration runs `--repeats` times in its own `mpiexec -bind-to core` (1 
 driver, no MPI); the rank counts take turns (1, 2, 4, 1, 2, 4, ...) so that the ratios are
 measured side by side under the same machine load; the table gives medians and the range of wall
 times. By default the runs go to the scene's own end time. Columns: time per step, speed-up over
-one rank, the communication share (time inside MPI calls, waiting included, over the wall time,
+one rank (the median, over the repeats, of the ratio of the one-rank run's wall time to that of
+the run next to it in the turn: robust to the machine's load drifting between turns), the
+communication share (time inside MPI calls, waiting included, over the wall time,
 mean over ranks) and the load imbalance (largest over mean of the ranks' hydro-loop times,
 minus 1).
 """
@@ -55,6 +57,11 @@ def shares(summary: dict) -> tuple[float, float]:
     return comm, max(loops) / statistics.mean(loops) - 1.0
 
 
+def paired_speedup(serial_walls, walls) -> float:
+    """Median over the turns of the serial run's wall time over that of the run in the same turn."""
+    return statistics.median(one / other for one, other in zip(serial_walls, walls))
+
+
 def mpi_bench_command(args) -> int:
     schemes = [s for s in args.schemes.split(",") if s]
     ranks = [int(r) for r in args.ranks.split(",") if r]
@@ -86,7 +93,6 @@ def _run_all(args, schemes, ranks, lines) -> None:
     appended to `lines`."""
     with tempfile.TemporaryDirectory() as tmp:
         for scheme in schemes:
-            base = None
             runs = {k: [] for k in ranks}
             for i in range(args.repeats):          # rank counts take turns: the same machine load
                 for k in ranks:
@@ -98,8 +104,8 @@ def _run_all(args, schemes, ranks, lines) -> None:
                 comm = statistics.median(shares(r)[0] for r in runs[k])
                 imbalance = statistics.median(shares(r)[1] for r in runs[k])
                 steps = runs[k][0]["steps"]
-                base = wall if k == 1 else base
-                speedup = f"{base / wall:.2f}x" if base else "-"
+                speedup = (f"{paired_speedup([r['wall_time'] for r in runs[1]], walls):.2f}x"
+                           if 1 in runs else "-")
                 line = (f"| {scheme} | {k} | {runs[k][0]['n_particles']} | {steps} | {wall:.2f} | "
                         f"{min(walls):.2f}-{max(walls):.2f} | {1e3 * wall / steps:.1f} | {speedup} | "
                         f"{100 * comm:.0f}% | {100 * imbalance:.0f}% |")

@@ -61,3 +61,11 @@ def test_bench_mpi_reports_a_failed_run_without_a_traceback(tmp_path):
     assert done.returncode == 1
     assert "a benchmark run failed" in done.stderr and "dt_max = 0.01 must be <=" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_bench_mpi_speedup_pairs_the_runs_of_one_turn():
+    """Load that comes and goes between turns: the pairs of a turn give the speed-up. In the
+    second case a slow third turn makes the ratio of the medians 12 / 10 = 1.2; paired, it is 2."""
+    from drivers.bench_mpi import paired_speedup
+    assert paired_speedup([10.0, 30.0, 12.0], [5.0, 15.0, 6.0]) == 2.0
+    assert paired_speedup([10.0, 30.0, 12.0], [5.0, 10.0, 20.0]) == 2.0
