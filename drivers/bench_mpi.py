@@ -8,11 +8,14 @@ one rank (the median, over the repeats, of the ratio of the one-rank run's wall 
 the run next to it in the turn: robust to the machine's load drifting between turns), the
 communication share (time inside MPI calls, waiting included, over the wall time,
 mean over ranks) and the load imbalance (largest over mean of the ranks' hydro-loop times,
-minus 1).
+minus 1). A second table gives the machine's ceiling (drivers/mpi_ceiling.py): the speed-up of
+equal work on every rank with an allreduce after each phase, about as often as the Sedov's ranks
+meet; what no code can beat on this machine.
 """
 from __future__ import annotations
 
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -25,6 +28,8 @@ import yaml
 SEDOV = Path(__file__).resolve().parent.parent / "configs" / "sedov_3d.yml"
 BIN = Path(sys.executable).parent
 LOOPS = ("density", "gradient", "force")
+#: Work units (sorts of 20 000 doubles, about 0.2 ms each) per phase of the ceiling, over all ranks.
+CEILING_UNITS = 48
 
 
 class BenchRunFailed(RuntimeError):
@@ -83,9 +88,48 @@ def mpi_bench_command(args) -> int:
     except BenchRunFailed as exc:
         print(str(exc).rstrip(), file=sys.stderr)
         return 1
+    if args.ceiling_phases > 0:
+        try:
+            _ceiling(args, ranks, lines)
+        except BenchRunFailed as exc:
+            print(str(exc).rstrip(), file=sys.stderr)
+            return 1
     if args.output:
         Path(args.output).write_text("\n".join(lines) + "\n")
     return 0
+
+
+def ceiling_once(ranks: int, phases: int, units: int) -> dict:
+    """One run of drivers/mpi_ceiling.py; returns its JSON line."""
+    cmd = [sys.executable, "-m", "drivers.mpi_ceiling", str(phases), str(units)]
+    if ranks > 1:
+        cmd = [str(BIN / "mpiexec"), "-bind-to", "core", "-n", str(ranks), *cmd]
+    done = subprocess.run(cmd, capture_output=True, text=True, cwd=Path(__file__).resolve().parent.parent,
+                          env={**os.environ, "OMP_NUM_THREADS": "1"})
+    if done.returncode != 0:
+        raise BenchRunFailed(f"sph: error: a ceiling run failed: {' '.join(cmd)}\n{done.stderr[-2000:]}")
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+def _ceiling(args, ranks, lines) -> None:
+    """The machine's ceiling at every rank count (the counts taking turns); rows printed and
+    appended to `lines`."""
+    units = math.lcm(*ranks) * math.ceil(CEILING_UNITS / math.lcm(*ranks))
+    head = ["", f"Machine ceiling: {args.ceiling_phases} phases of {units} sorts of 20 000 doubles in all, "
+                f"split equally over the ranks, an allreduce after each phase; median of {args.repeats} runs.",
+            "", "| work | ranks | phases | wall [s] | wall range [s] | speed-up |", "|---|---|---|---|---|---|"]
+    lines.extend(head)
+    print("\n".join(head), flush=True)
+    walls = {k: [] for k in ranks}
+    for _ in range(args.repeats):
+        for k in ranks:
+            walls[k].append(ceiling_once(k, args.ceiling_phases, units)["wall_time"])
+    for k in ranks:
+        speedup = f"{paired_speedup(walls[1], walls[k]):.2f}x" if 1 in walls else "-"
+        line = (f"| ceiling | {k} | {args.ceiling_phases} | {statistics.median(walls[k]):.2f} | "
+                f"{min(walls[k]):.2f}-{max(walls[k]):.2f} | {speedup} |")
+        lines.append(line)
+        print(line, flush=True)
 
 
 def _run_all(args, schemes, ranks, lines) -> None:

@@ -105,6 +105,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--mpi-time-end", type=float, default=None,
                        help="with --mpi: end time of the runs (default: the scene's, t = 0.05)")
     bench.add_argument("--repeats", type=int, default=5, help="with --mpi: runs per configuration (median)")
+    bench.add_argument("--ceiling-phases", type=int, default=500,
+                       help="with --mpi: phases of the machine's ceiling (equal work per rank, an allreduce "
+                            "after each phase; 0: skip it)")
     return parser
 
 

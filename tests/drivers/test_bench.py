@@ -47,12 +47,15 @@ def test_bench_reports_threads_search_and_time_steps(tmp_path):
 def test_bench_mpi_reports_each_rank_count(tmp_path):
     out = tmp_path / "bench_mpi.md"
     done = bench("--mpi", "--schemes", "traditional", "--ranks", "1,2", "--repeats", "1",
-                 "--mpi-resolution", "16", "--mpi-time-end", "0.01", "--output", str(out))
+                 "--mpi-resolution", "16", "--mpi-time-end", "0.01", "--ceiling-phases", "10", "--output", str(out))
     assert done.returncode == 0, done.stderr
     rows = table_rows(out.read_text(), "traditional")
     assert [r[1] for r in rows] == ["1", "2"] and len(rows[0]) == 10
     assert rows[0][3] == rows[1][3]                    # the same steps: the MPI run is the serial one
     assert rows[0][7] == "1.00x" and rows[1][7].endswith("x")
+    ceiling = table_rows(out.read_text(), "ceiling")   # the machine's own limit, beside the Sedov's
+    assert [r[1:3] for r in ceiling] == [["1", "10"], ["2", "10"]] and ceiling[0][5] == "1.00x"
+    assert 0.5 < float(ceiling[1][5].rstrip("x")) <= 2.5
 
 
 def test_bench_mpi_reports_a_failed_run_without_a_traceback(tmp_path):
