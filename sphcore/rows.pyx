@@ -20,6 +20,24 @@ cdef inline void copy_bytes(unsigned char* dst, const unsigned char* src, Py_ssi
         memcpy(dst, src, w)
 
 
+cdef inline bint same_bytes(const unsigned char* a, const unsigned char* b, Py_ssize_t w) noexcept nogil:
+    """memcmp(a, b, w) == 0, with the common field widths (a double, a 3-vector of doubles, a byte)
+    compared as 8-byte words, which the compiler inlines."""
+    cdef unsigned long long x[3]
+    cdef unsigned long long y[3]
+    if w == 8:
+        memcpy(x, a, 8)
+        memcpy(y, b, 8)
+        return x[0] == y[0]
+    if w == 24:
+        memcpy(x, a, 24)
+        memcpy(y, b, 24)
+        return x[0] == y[0] and x[1] == y[1] and x[2] == y[2]
+    if w == 1:
+        return a[0] == b[0]
+    return memcmp(a, b, w) == 0
+
+
 cdef Py_ssize_t check_columns(list columns, const long long[::1] idx) except -1:
     """Raise unless the columns hold the same particles and idx indexes them; their total width."""
     cdef Py_ssize_t k, n_part, width = 0
@@ -121,7 +139,7 @@ def changed_columns(list columns, const long long[::1] idx, const unsigned char[
         w = col.shape[1]
         with nogil:
             for k in range(n):
-                if memcmp(&col[idx[k], 0], &rows[k, off], w) != 0:
+                if not same_bytes(&col[idx[k], 0], &rows[k, off], w):
                     changed[c] = 1
                     break
         off += w

@@ -76,3 +76,7 @@ def test_changed_columns_flags_exactly_the_fields_that_changed():
     p.x[9, 2] = -p.x[9, 2] - 1.0
     changed = changed_columns(columns, idx, rows)
     assert [n for n, c in zip(names, changed) if c] == ["u", "x"]
+    p.flag[2] ^= 1                    # the other widths: a byte, and 4 bytes (compared by memcmp)
+    p.tag[9] += 1
+    changed = changed_columns(columns, idx, rows)
+    assert [n for n, c in zip(names, changed) if c] == ["flag", "tag", "u", "x"]
