@@ -39,14 +39,16 @@ interior particles, which have no copy within reach; likewise the time-step limi
 travel while it walks its own. Neither exchange needs a collective call.
 
 Snapshots are gathered to rank 0, which writes one file that reads as a serial snapshot; initial
-conditions are read by every rank for its own slice only. Restart files are not written under MPI.
+conditions are read by every rank for its own slice only. A restart file is one file too, written
+by rank 0 with every rank's particles and its own counters and effects' states; the run continues
+from it on as many ranks, each rebuilding its view from its own particles in their stored order.
 """
 from __future__ import annotations
 
 import numpy as np
 from mpi4py import MPI
 
-from sphcore.domain import DEFAULT_HALO_MARGIN, distance2, timed
+from sphcore.domain import DEFAULT_HALO_MARGIN, check_restart_ranks, distance2, timed
 from sphcore.initial_conditions import InitialConditionsError
 from sphcore.neighbours import (Tree, curve_order, limiter_marks, morton_frame, morton_keys,
                                 tree_points_near_boxes)
@@ -186,8 +188,6 @@ class MPIDomain:
     halo_margin          factor on supports when choosing halo particles (doubled on a miss)
     """
 
-    supports_restarts = False
-
     def __init__(self, comm, *, check_ids: bool = False, imbalance_threshold: float = 0.05,
                  halo_margin: float = DEFAULT_HALO_MARGIN):
         self.comm = comm
@@ -233,7 +233,7 @@ class MPIDomain:
     def max(self, value):
         return self._scalar_reduce(value, MPI.MAX)
 
-    def step_summary(self, bin_min, bin_max, updates, stop):
+    def step_summary(self, bin_min, bin_max, updates, stop, checkpoint=False):
         """The step's summary over all ranks (see SerialDomain.step_summary). Every own particle
         changed since the last loops (the active ones, and those the limiter, feedback or a
         synchronisation kicked) also refreshes its copies here: the rows go out, in eager pieces,
@@ -244,13 +244,13 @@ class MPIDomain:
             pending = self._start_refresh(self._touched, np.ones(len(self.view.columns), dtype=bool), 0,
                                           eager=False)
             self._touched[:] = False
-        rows = self.comm.allgather((bin_min, bin_max, updates, stop))
+        rows = self.comm.allgather((bin_min, bin_max, updates, stop, checkpoint))
         if pending is not None:
             self._finish_refresh(pending)
             self._copies_current = True
         reasons = [r[3] for r in rows if r[3] is not None]
         return (min(r[0] for r in rows), max(r[1] for r in rows), sum(r[2] for r in rows),
-                reasons[0] if reasons else None)
+                reasons[0] if reasons else None, any(r[4] for r in rows))
 
     def _array_reduce(self, arr, op):
         out = np.empty_like(arr)
@@ -681,6 +681,34 @@ class MPIDomain:
             got = message.view(np.int64).reshape(-1, 2)
             walk(v.halo_slots[r][got[:, 0]], got[:, 1].astype(np.int8))
         return marks[v.start:v.start + own.n]
+
+    def gather_restart(self, arrays: dict, state: dict):
+        """Every rank's restart arrays, joined in rank (= curve) order, and a state that holds every
+        rank's own (counters, effects' states) and the split of the curve, on rank 0; None
+        elsewhere."""
+        counts = self.comm.allgather(len(arrays["tree_keys"]))
+        parts = {name: self.comm.gather(np.ascontiguousarray(arrays[name]), root=0) for name in sorted(arrays)}
+        states = self.comm.gather(state, root=0)
+        if not self.is_root:
+            return None
+        whole = {name: np.concatenate(p) for name, p in parts.items()}
+        return whole, {**states[0], "n": int(sum(counts)), "ranks": states, "rank_counts": counts,
+                       "splits": [int(k) for k in self.splits], "split_without_bins": self._split_without_bins}
+
+    def scatter_restart(self, arrays: dict, state: dict, path) -> tuple[dict, dict]:
+        """This rank's particles and state from a restart file written by as many ranks."""
+        check_restart_ranks(state, self.size, path)
+        counts = state["rank_counts"]
+        first = int(sum(counts[:self.rank]))
+        mine = {name: a[first:first + counts[self.rank]] for name, a in arrays.items()}
+        self.splits = np.array(state["splits"], dtype=np.uint64)
+        self._split_without_bins = bool(state["split_without_bins"])
+        self._loads, self._balance = [], np.zeros(3)
+        return mine, state["ranks"][self.rank]
+
+    def restored(self, sim) -> None:
+        """After a restart: the view over the restored own particles, in their stored order."""
+        self._build_view(sim, sim.particles, sim.tree_keys, self.halo_margin)
 
     def nearest_ids(self, particles, centre, count: int) -> np.ndarray:
         """Ids of the `count` particles nearest to `centre` over all ranks (ties in curve order)."""

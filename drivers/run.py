@@ -62,10 +62,9 @@ def _run_mpi(args) -> int:
     from sphcore.errors import USER_ERRORS
 
     comm = MPI.COMM_WORLD
-    if args.restart or args.check:
+    if args.check:
         if comm.rank == 0:
-            flag = "--restart" if args.restart else "--check"
-            print(f"sph: error: {flag} is not supported under MPI yet (run it with one process; "
+            print("sph: error: --check is not supported under MPI yet (run it with one process; "
                   "--check-ids checks the decomposition)", file=sys.stderr)
         return 2
     try:
@@ -110,8 +109,6 @@ def _run(args, domain=None) -> int:
     simulated = ["hydrodynamics"] + [e.description for e in sim.effects]
     skipped = [cls.description for name, cls in effect_classes().items() if name not in scene.sections]
     say(f"sph: simulating {', '.join(simulated)}; not simulating {', '.join(skipped + ['self-gravity'])}")
-    if sim.domain.size > 1 and scene.get("Restarts", "enable"):
-        say("sph: note: restart files are not written under MPI yet")
     summary = sim.run(max_steps=args.max_steps, resume=args.restart)
     if args.summary_json and root:
         _write_json(Path(args.summary_json), summary)
@@ -123,9 +120,10 @@ def _run(args, domain=None) -> int:
     for path in summary["snapshots"]:
         say(f"sph: wrote {path}")
     if "stopped" in summary:
-        if sim.domain.supports_restarts:
+        if scene.get("Restarts", "enable"):
+            launch = f"mpiexec -n {sim.domain.size} sph" if sim.domain.size > 1 else "sph"
             say(f"sph: stopped ({summary['stopped']}) at step {summary['steps']} with a restart file in "
-                f"{sim.restart_folder()}/; continue with: sph run {args.scene} --restart"
+                f"{sim.restart_folder()}/; continue with: {launch} run {args.scene} --restart"
                 + (f" --output-dir {args.output_dir}" if args.output_dir else ""))
         else:
             say(f"sph: stopped ({summary['stopped']}) at step {summary['steps']}")

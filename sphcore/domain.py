@@ -14,6 +14,7 @@ import time as wallclock
 import numpy as np
 
 from .neighbours import Tree, limiter_marks, morton_order
+from .run_errors import RunError
 
 #: Under MPI, the factor on supports within which copies of other ranks' particles are kept.
 DEFAULT_HALO_MARGIN = 1.25
@@ -27,7 +28,6 @@ class SerialDomain:
     """Every particle in this process."""
 
     rank, size, is_root, comm = 0, 1, True, None
-    supports_restarts = True
 
     def sum(self, value):
         return value
@@ -38,10 +38,11 @@ class SerialDomain:
     def max(self, value):
         return value
 
-    def step_summary(self, bin_min: int, bin_max: int, updates: int, stop):
-        """Smallest and largest bin, particle-updates and the stop request (a reason or None) of
-        the step over all ranks: every rank stops at the same step."""
-        return bin_min, bin_max, updates, stop
+    def step_summary(self, bin_min: int, bin_max: int, updates: int, stop, checkpoint: bool = False):
+        """Smallest and largest bin, particle-updates, the stop request (a reason or None) and
+        whether a restart file is due, of the step over all ranks: every rank stops, and writes
+        its part of a restart file, at the same step."""
+        return bin_min, bin_max, updates, stop, checkpoint
 
     def part(self) -> tuple[int, int]:
         """(this rank, number of ranks): the share of the initial conditions it loads."""
@@ -90,11 +91,35 @@ class SerialDomain:
         """All particles (in curve order) on the root rank, None elsewhere."""
         return particles
 
+    def gather_restart(self, arrays: dict, state: dict):
+        """A restart file's (arrays, state) from every process's own, on the root; None elsewhere."""
+        return arrays, state
+
+    def scatter_restart(self, arrays: dict, state: dict, path) -> tuple[dict, dict]:
+        """This process's share (arrays, state) of a restart file's contents."""
+        check_restart_ranks(state, 1, path)
+        return arrays, state
+
+    def restored(self, sim) -> None:
+        """After a restart: the tree over the restored particles, from their stored keys."""
+        p = sim.particles
+        sim.tree = Tree(p.x, sim.kernel.gamma * p.h, sim.tree_keys, p.box_size, p.periodic)
+
     def check_ids(self, sim) -> None:
         """Debug check that no particle was lost or duplicated (a no-op in one process)."""
 
     def timers(self) -> dict:
         return {}
+
+
+def check_restart_ranks(state: dict, size: int, path) -> None:
+    """Refuse a restart file written by a different number of processes (each rank's counters and
+    effects' states are its own)."""
+    written = len(state.get("ranks", [None]))
+    if written != size:
+        launch = f"mpiexec -n {written} sph run ... --restart" if written > 1 else "one process"
+        raise RunError(f"{path} was written by {written} process(es), this run has {size}: continue it "
+                       f"with {launch}")
 
 
 def distance2(particles, centre) -> np.ndarray:

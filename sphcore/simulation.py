@@ -21,7 +21,6 @@ from .domain import SerialDomain
 from .effects import effect_classes
 from .ic_file import read_ic_file, share
 from .kernels import KernelFunction
-from .neighbours import Tree
 from .particles import ParticleSet
 from .restart import read_restart, write_restart
 from .run_errors import RunError
@@ -459,11 +458,15 @@ class Simulation:
                 "scene": self.scene.to_yaml()}
 
     def write_restart(self) -> Path:
-        """Checkpoint the run at the current step boundary (sphcore.restart)."""
+        """Checkpoint the run at the current step boundary (sphcore.restart; under MPI every rank
+        calls it and the root writes the one file)."""
         arrays = {f"particles.{name}": self.particles[name] for name in self.particles.field_names()}
         arrays["tree_keys"] = self.tree_keys
         cfg = self.scene.sections["Restarts"]
-        path = write_restart(self.restart_folder(), cfg["basename"], arrays, self._state(), cfg["save"])
+        whole = self.domain.gather_restart(arrays, self._state())
+        path = self.restart_folder() / f"{cfg['basename']}.rst.hdf5"
+        if whole is not None:
+            path = write_restart(self.restart_folder(), cfg["basename"], *whole, cfg["save"])
         self._last_restart_wall = wallclock.perf_counter()
         return path
 
@@ -471,15 +474,19 @@ class Simulation:
         """Load the newest valid restart file of this run's output folder."""
         cfg = self.scene.sections["Restarts"]
         arrays, state, path = read_restart(self.restart_folder(), cfg["basename"], warn)
-        if state["scheme"] != self.scheme.name or state["n"] != self.particles.n:
+        if state["scheme"] != self.scheme.name or state["n"] != self.n_total:
             raise RunError(f"{path} is a restart of a {state['scheme']} run with {state['n']} particles; "
-                           f"this scene has {self.scheme.name} with {self.particles.n}")
+                           f"this scene has {self.scheme.name} with {self.n_total}")
+        arrays, state = self.domain.scatter_restart(arrays, state, path)
         p = self.particles
+        if len(arrays["tree_keys"]) != p.n:         # under MPI, this rank's share of the particles
+            p = p.empty_like(len(arrays["tree_keys"]))
         for key, value in arrays.items():
             if key.startswith("particles.") and p.has(key[len("particles."):]):
                 p[key[len("particles."):]] = value
+        if p is not self.particles:
+            self.adopt(p)
         self.tree_keys = arrays["tree_keys"]
-        self.tree = Tree(p.x, self.kernel.gamma * p.h, self.tree_keys, p.box_size, p.periodic)
         for key in ("ti_current", "step", "t_drifted", "drift_since_sort", "updates", "limited",
                     "synchronised", "timers", "out_times", "stat_times", "snapshots"):
             setattr(self, key, state[key])
@@ -488,6 +495,7 @@ class Simulation:
         for e in self.effects:
             e.set_state(state["effects"].get(e.section, {}))
         self._overwrite_from = len(self.snapshots)
+        self.domain.restored(self)
         return path
 
     def wall_time(self) -> float:
@@ -517,9 +525,7 @@ class Simulation:
         sec = self.scene.sections
         stats_cfg, tl = sec["Statistics"], self.timeline
         root, domain = self.domain.is_root, self.domain
-        if resume and not domain.supports_restarts:
-            raise RunError("restarting is not supported under MPI yet: continue the run with one process")
-        restarts = sec["Restarts"]["enable"] and domain.supports_restarts
+        restarts = sec["Restarts"]["enable"]
         if root:
             self.output_dir.mkdir(parents=True, exist_ok=True)
         if resume:
@@ -564,9 +570,11 @@ class Simulation:
                 bins = self.particles.time_bin
                 if self._stop is None and self._time_limit_reached():
                     self._stop = "time limit"
+                due = restarts and self.ti_current < MAX_NR_TIMESTEPS and self._checkpoint_due()
                 # every rank decides from the same summary: a signal arriving after it waits a step
-                bin_min, bin_max, n_upd, stop = domain.step_summary(
-                    int(bins.min()) if bins.size else 127, int(bins.max()) if bins.size else 0, n_upd, self._stop)
+                bin_min, bin_max, n_upd, stop, due = domain.step_summary(
+                    int(bins.min()) if bins.size else 127, int(bins.max()) if bins.size else 0, n_upd, self._stop,
+                    due)
                 domain.check_ids(self)
                 steps_file.write(self.step, t_now, dt, bin_min, bin_max, n_upd,
                                  1e3 * (wallclock.perf_counter() - t_step))
@@ -578,7 +586,7 @@ class Simulation:
                         self.write_restart()
                     stopped = self._stop
                     break
-                if restarts and self.ti_current < MAX_NR_TIMESTEPS and self._checkpoint_due():
+                if due:
                     self.write_restart()
             if restarts and stopped is None and sec["Restarts"]["onexit"]:
                 self.write_restart()

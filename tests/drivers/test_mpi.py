@@ -236,3 +236,29 @@ def test_partition_minimises_the_cycle_of_steps(tmp_path):
     work = np.where(np.arange(1000) < 100, 2.0 ** -1, 2.0 ** -4) + got["step_cost"] * 2.0 ** -1
     balanced = int(np.searchsorted(np.cumsum(work), work.sum() / 2))
     assert 190 < balanced < 220 and cycle(below) < 0.85 * cycle(balanced)
+
+
+@pytest.mark.parametrize("config, scheme, snapshot, sets, stop", [
+    ("sedov_3d.yml", "traditional", "sedov_0005.hdf5", ("InitialConditions:resolution=16",), (15, 7)),
+    ("feedback_event_3d.yml", "sphenix", "feedback_0002.hdf5",
+     ("InitialConditions:resolution=10", "TimeIntegration:time_end=2e-5"), (400, 150)),
+])
+def test_restart_under_mpi_continues_bit_identically(tmp_path, config, scheme, snapshot, sets, stop):
+    """2 ranks stop after some steps (the last restart file a few steps earlier), then
+    `mpiexec -n 2 sph run --restart` continues from the one file rank 0 wrote: the final snapshot is
+    the serial run's, bit for bit (for the feedback scene, with the cooling's and the feedback's
+    state of each rank restored to it). The file holds every rank's share and its own counters, so
+    it resumes on as many ranks only; one process is refused with a message naming the count."""
+    common = ["run", f"configs/{config}", "--scheme", scheme, *[x for s in sets for x in ("--set", s)]]
+    serial, parallel = tmp_path / "serial", tmp_path / "mpi"
+    assert sph([*common, "--output-dir", str(serial)]).returncode == 0
+    max_steps, every = stop
+    first = sph([*common, "--output-dir", str(parallel), "--max-steps", str(max_steps),
+                 "--set", f"Restarts:delta_steps={every}"], ranks=2)
+    assert first.returncode == 0, first.stderr
+    assert (parallel / "restart" / "swift.rst.hdf5").exists() and not (parallel / snapshot).exists()
+    alone = sph([*common, "--output-dir", str(parallel), "--restart"])
+    assert alone.returncode != 0 and "written by 2 process(es)" in alone.stderr and "mpiexec -n 2" in alone.stderr
+    resumed = sph([*common, "--output-dir", str(parallel), "--restart"], ranks=2)
+    assert resumed.returncode == 0, resumed.stderr
+    assert_identical(serial / snapshot, parallel / snapshot)
