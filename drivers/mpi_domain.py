@@ -682,6 +682,11 @@ class MPIDomain:
             walk(v.halo_slots[r][got[:, 0]], got[:, 1].astype(np.int8))
         return marks[v.start:v.start + own.n]
 
+    def gather_list(self, items: list):
+        """Every rank's items, joined in rank order, on rank 0; None elsewhere."""
+        parts = self.comm.gather(items, root=0)
+        return [item for part in parts for item in part] if self.is_root else None
+
     def gather_restart(self, arrays: dict, state: dict):
         """Every rank's restart arrays, joined in rank (= curve) order, and a state that holds every
         rank's own (counters, effects' states) and the split of the curve, on rank 0; None

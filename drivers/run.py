@@ -62,11 +62,6 @@ def _run_mpi(args) -> int:
     from sphcore.errors import USER_ERRORS
 
     comm = MPI.COMM_WORLD
-    if args.check:
-        if comm.rank == 0:
-            print("sph: error: --check is not supported under MPI yet (run it with one process; "
-                  "--check-ids checks the decomposition)", file=sys.stderr)
-        return 2
     try:
         if not args.halo_margin >= 1.0:
             if comm.rank == 0:

@@ -91,6 +91,10 @@ class SerialDomain:
         """All particles (in curve order) on the root rank, None elsewhere."""
         return particles
 
+    def gather_list(self, items: list):
+        """Every process's items, joined in rank order, on the root; None elsewhere."""
+        return items
+
     def gather_restart(self, arrays: dict, state: dict):
         """A restart file's (arrays, state) from every process's own, on the root; None elsewhere."""
         return arrays, state

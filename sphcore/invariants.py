@@ -10,7 +10,9 @@
 
 A violation writes a diagnostic file (step, time, the offending particles' ids, all their fields and
 their neighbours' ids) and a crash snapshot next to the outputs, then stops the run with a message
-naming the particles. A normal snapshot is never written with bad values.
+naming the particles. A normal snapshot is never written with bad values. Under MPI every rank
+checks its own particles and all ranks fail a check together (sums and flags are reduced over the
+ranks); rank 0 writes the diagnostics of every rank's offending particles and the crash snapshot.
 """
 from __future__ import annotations
 
@@ -35,12 +37,13 @@ class InvariantChecker:
         self.checks = 0
 
     def budget(self, sim) -> tuple[float, np.ndarray, float]:
-        """Total energy corrected for effects (E + E_radiated - E_injected), momentum, and sum m|v|."""
+        """Total energy corrected for effects (E + E_radiated - E_injected), momentum, and sum m|v|
+        (over all ranks under MPI)."""
         s = sim.statistics()
-        injected = sum(getattr(e, "injected", 0.0) for e in sim.effects)
+        injected = sim.domain.sum(float(sum(getattr(e, "injected", 0.0) for e in sim.effects)))
         E = s["E_kin"] + s["E_int"] + s.get("E_pot", 0.0) + s.get("E_rad", 0.0) - injected
         p = sim.particles
-        return E, s["mom"], float(np.sum(p.m * np.linalg.norm(p.v, axis=1)))
+        return E, s["mom"], sim.domain.sum(float(np.sum(p.m * np.linalg.norm(p.v, axis=1))))
 
     def start(self, sim):
         self.E0, self.P0, _ = self.budget(sim)
@@ -52,9 +55,7 @@ class InvariantChecker:
         for name in p.field_names():
             arr = p[name]
             if arr.dtype.kind == "f":
-                bad = ~np.isfinite(arr.reshape(p.n, -1)).all(axis=1)
-                if bad.any():
-                    self.fail(sim, f"field {name!r} is NaN or infinite", bad)
+                self._bound(sim, ~np.isfinite(arr.reshape(p.n, -1)).all(axis=1), f"field {name!r} is NaN or infinite")
         u_min = sim.core_params["u_min"]
         self._bound(sim, p.u < u_min * (1 - 1e-12), f"u below the floor {u_min:.6g}")
         if p.has("A"):
@@ -80,11 +81,13 @@ class InvariantChecker:
                                f"(tolerance {self.momentum_tolerance:g})", None)
 
     def _bound(self, sim, bad, what):
-        if np.any(bad):
+        """Fail if any particle on any rank is flagged in `bad` (every rank decides alike)."""
+        if sim.domain.max(bool(np.any(bad))):
             self.fail(sim, what, bad)
 
     def fail(self, sim, what: str, bad):
-        """Write the diagnostic file and a crash snapshot, then raise."""
+        """Write the diagnostic file and a crash snapshot (under MPI: every rank calls this; rank 0
+        writes both, with the offending particles of every rank), then raise."""
         p = sim.particles
         idx = np.flatnonzero(bad)[:20] if bad is not None else np.zeros(0, dtype=np.int64)
         report = {"check": what, "step": sim.step, "time": sim.timeline.time(sim.ti_current),
@@ -104,11 +107,13 @@ class InvariantChecker:
                 off, nb = neighbours
                 entry["neighbour_ids"] = p.ids[nb[off[i]:off[i + 1]]].tolist()
             report["particles"].append(entry)
-        sim.output_dir.mkdir(parents=True, exist_ok=True)
+        report["particles"] = sim.domain.gather_list(report["particles"])
         diag = Path(sim.output_dir) / f"crash_{sim.step:06d}.json"
-        diag.write_text(json.dumps(report, indent=1, default=str))
+        if sim.domain.is_root:
+            sim.output_dir.mkdir(parents=True, exist_ok=True)
+            diag.write_text(json.dumps(report, indent=1, default=str))
         crash = sim.write_crash_snapshot()
-        ids = p.ids[idx].tolist()
+        ids = [entry["ids"] for entry in report["particles"] or []][:20]
         raise InvariantViolation(f"step {sim.step} (t = {report['time']:.6g}): {what}"
                                  + (f" for particle ids {ids}" if ids else "")
                                  + f"; diagnostics in {diag}, crash snapshot {crash}")

@@ -192,11 +192,14 @@ class Simulation:
         return stats
 
     def write_crash_snapshot(self) -> Path:
-        """The particles as they are (bad values included), for diagnosis; never a normal snapshot name."""
+        """The particles as they are (bad values included), for diagnosis; never a normal snapshot
+        name. Under MPI every rank calls this and rank 0 writes every rank's particles."""
         path = self.output_dir / f"crash_{self.step:06d}.hdf5"
-        write_snapshot(path, self.particles, time=self.t_drifted, step=self.step, units=self.units,
-                       parameters=self.scene.sections, hydro_scheme=self.hydro_scheme_attributes(),
-                       run_name=Path(self.scene.path).stem, overwrite=True)
+        everyone = self.domain.gather(self.particles)
+        if everyone is not None:
+            write_snapshot(path, everyone, time=self.t_drifted, step=self.step, units=self.units,
+                           parameters=self.scene.sections, hydro_scheme=self.hydro_scheme_attributes(),
+                           run_name=Path(self.scene.path).stem, overwrite=True)
         return path
 
     def write_snapshot(self, index: int, t: float):

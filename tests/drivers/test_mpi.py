@@ -262,3 +262,61 @@ def test_restart_under_mpi_continues_bit_identically(tmp_path, config, scheme, s
     resumed = sph([*common, "--output-dir", str(parallel), "--restart"], ranks=2)
     assert resumed.returncode == 0, resumed.stderr
     assert_identical(serial / snapshot, parallel / snapshot)
+
+
+CHECK_SCRIPT = """
+import json, sys
+import numpy as np
+from mpi4py import MPI
+from drivers.mpi_domain import MPIDomain
+from sphcore.config import load_scene
+from sphcore.invariants import InvariantChecker, InvariantViolation
+from sphcore.problems import get_problem
+from sphcore.scheme import get_scheme
+from sphcore.simulation import Simulation
+comm = MPI.COMM_WORLD
+scene = load_scene("configs/sedov_3d.yml", ["InitialConditions:resolution=8"], scheme_lookup=get_scheme,
+                   problem_lookup=get_problem)
+sim = Simulation(scene, sys.argv[1], progress=False, domain=MPIDomain(comm))
+sim.invariants = InvariantChecker()
+sim.initialise()
+sim.advance()
+target = int(sim.domain.max(int(sim.particles.ids.max())))   # on the last rank
+sim.particles.u[sim.particles.ids == target] = np.nan
+try:
+    sim.invariants.check(sim)
+    outcome = "no violation"
+except InvariantViolation as exc:
+    outcome = str(exc)
+everyone = comm.gather(outcome, root=0)
+if comm.rank == 0:
+    print(json.dumps({"target": target, "outcomes": everyone, "n": sim.n_total}))
+"""
+
+
+def test_check_mode_under_mpi_stops_every_rank_at_a_violation(tmp_path):
+    """--check under MPI: a NaN in a particle of the last rank makes every rank fail the same
+    check at the same step; rank 0 names the particle and writes the diagnostic file (with that
+    particle) and a crash snapshot of every rank's particles."""
+    script = tmp_path / "check.py"
+    script.write_text(CHECK_SCRIPT)
+    done = subprocess.run([str(BIN / "mpiexec"), "-n", "2", sys.executable, str(script), str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120, cwd=ROOT,
+                          env={**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"})
+    assert done.returncode == 0, done.stderr
+    got = json.loads(done.stdout.splitlines()[-1])
+    root, other = got["outcomes"]
+    assert "field 'u' is NaN or infinite" in root and f"ids [{got['target']}]" in root
+    assert "field 'u' is NaN or infinite" in other             # the rank without the particle stops too
+    diag = json.loads(next((tmp_path / "out").glob("crash_*.json")).read_text())
+    assert [p["ids"] for p in diag["particles"]] == [got["target"]]
+    with h5py.File(next((tmp_path / "out").glob("crash_*.hdf5"))) as f:
+        ids = f["PartType0/ParticleIDs"][...]
+    assert len(ids) == len(np.unique(ids)) == got["n"]
+
+
+def test_check_mode_under_mpi_passes_a_clean_run(tmp_path):
+    """--check under MPI on a run without a violation: every invariant holds on every rank at
+    every step, and the answer is still the serial one."""
+    run_pair(tmp_path, "sedov_3d.yml", "traditional", 2, "sedov_0005.hdf5", "InitialConditions:resolution=16",
+             mpi_args=("--check",))
