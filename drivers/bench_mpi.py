@@ -43,12 +43,20 @@ def run_once(scheme: str, ranks: int, resolution: int, time_end: float, out: Pat
            "--overwrite", "--output-dir", str(out), "--summary-json", str(summary),
            "--set", f"InitialConditions:resolution={resolution}", "--set", f"TimeIntegration:time_end={time_end}",
            "--set", f"Snapshots:time_first={time_end}"]
-    if ranks > 1:                                 # each rank on a core of its own, as on a cluster
+    launch(cmd, ranks)
+    return json.loads(summary.read_text())
+
+
+def launch(cmd: list, ranks: int) -> str:
+    """Run `cmd` (on `ranks` MPI ranks, each bound to a core of its own as on a cluster, when
+    more than one) with one OpenMP thread; its stdout, or BenchRunFailed."""
+    if ranks > 1:
         cmd = [str(BIN / "mpiexec"), "-bind-to", "core", "-n", str(ranks), *cmd]
-    done = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    done = subprocess.run(cmd, capture_output=True, text=True, cwd=Path(__file__).resolve().parent.parent,
+                          env={**os.environ, "OMP_NUM_THREADS": "1"})
     if done.returncode != 0:
         raise BenchRunFailed(f"sph: error: a benchmark run failed: {' '.join(cmd)}\n{done.stderr[-2000:]}")
-    return json.loads(summary.read_text())
+    return done.stdout
 
 
 def shares(summary: dict) -> tuple[float, float]:
@@ -101,14 +109,8 @@ def mpi_bench_command(args) -> int:
 
 def ceiling_once(ranks: int, phases: int, units: int) -> dict:
     """One run of drivers/mpi_ceiling.py; returns its JSON line."""
-    cmd = [sys.executable, "-m", "drivers.mpi_ceiling", str(phases), str(units)]
-    if ranks > 1:
-        cmd = [str(BIN / "mpiexec"), "-bind-to", "core", "-n", str(ranks), *cmd]
-    done = subprocess.run(cmd, capture_output=True, text=True, cwd=Path(__file__).resolve().parent.parent,
-                          env={**os.environ, "OMP_NUM_THREADS": "1"})
-    if done.returncode != 0:
-        raise BenchRunFailed(f"sph: error: a ceiling run failed: {' '.join(cmd)}\n{done.stderr[-2000:]}")
-    return json.loads(done.stdout.splitlines()[-1])
+    out = launch([sys.executable, "-m", "drivers.mpi_ceiling", str(phases), str(units)], ranks)
+    return json.loads(out.splitlines()[-1])
 
 
 def _ceiling(args, ranks, lines) -> None:

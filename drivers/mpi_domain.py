@@ -236,14 +236,10 @@ class MPIDomain:
     def step_summary(self, bin_min, bin_max, updates, stop, checkpoint=False):
         """The step's summary over all ranks (see SerialDomain.step_summary). Every own particle
         changed since the last loops (the active ones, and those the limiter, feedback or a
-        synchronisation kicked) also refreshes its copies here: the rows go out, in eager pieces,
-        before the summary's allgather and are unpacked after it, so the ranks meet once, and the
-        next loops start without an exchange."""
-        pending = None
-        if self.view is not None:
-            pending = self._start_refresh(self._touched, np.ones(len(self.view.columns), dtype=bool), 0,
-                                          eager=False)
-            self._touched[:] = False
+        synchronisation kicked) also refreshes its copies here: the rows go out before the
+        summary's allgather and are unpacked after it, so the ranks meet once, and the next loops
+        start without an exchange."""
+        pending = self._start_touched_refresh() if self.view is not None else None
         rows = self.comm.allgather((bin_min, bin_max, updates, stop, checkpoint))
         if pending is not None:
             self._finish_refresh(pending)
@@ -323,10 +319,6 @@ class MPIDomain:
         idx = v.start + np.concatenate([e[q] for e, q in zip(v.exports, pos)]).astype(np.int64)
         return idx, dest, np.concatenate(pos).astype(np.int64)
 
-    def _copy_slots(self, export_pos, sources) -> np.ndarray:
-        """View indices of received copies, from the senders' export positions."""
-        return np.concatenate([self.view.halo_slots[r][export_pos[s]] for r, s in enumerate(sources)])
-
     def _holder_rows(self, selected, columns):
         """For the own particles flagged in `selected`, one row per rank holding a copy: the bytes
         of `columns`, then the particle's position in that rank's export list; and each row's
@@ -345,15 +337,14 @@ class MPIDomain:
         return {r: np.concatenate(head + [rows[bounds[r]:bounds[r + 1]].reshape(-1).view(np.uint8)])
                 for r in self.others}
 
-    def _send_changed(self, selected) -> None:
-        """Refresh every field of the own particles flagged in `selected` on every rank holding
-        copies of them."""
-        v = self.view
-        rows, dest = self._holder_rows(selected, v.columns)
-        received, sources = self._alltoallv(rows, dest)
-        export_pos = np.ascontiguousarray(received[:, -8:]).view(np.int64).reshape(-1)
-        unpack_rows(v.columns, self._copy_slots(export_pos, sources), received)
-        self._timers["copies_refreshed"] += len(received)
+    def _start_touched_refresh(self):
+        """Start refreshing every field of the own particles changed since the last loops on
+        every rank holding copies of them (whole messages: a collective call or the finish
+        follows at once); the pending refresh for _finish_refresh."""
+        everything = np.ones(len(self.view.columns), dtype=bool)
+        pending = self._start_refresh(self._touched, everything, 0, eager=False)
+        self._touched[:] = False
+        return pending
 
     # -- ordering, partition, migration and the local view ---------------------------------------
     def sort(self, sim) -> None:
@@ -367,7 +358,7 @@ class MPIDomain:
                 x_hi = self.max(float(p.x[:, k].max()) if p.n else -np.inf)
                 lo[k], span[k] = x_lo, max(x_hi - x_lo, 1e-300)
         keys = morton_keys(p.x, lo, span, p.dim)
-        if self.splits is None or self._split_without_bins or self._imbalanced(p.n):
+        if self.splits is None or self._split_without_bins or self._imbalanced(sim.n_total):
             self.splits = self._partition(keys, p.time_bin.astype(np.int64))
             # before the first time-steps every bin is 0: split again once they are known
             self._split_without_bins = self.max(int(p.time_bin.max()) if p.n else 0) == 0
@@ -391,7 +382,7 @@ class MPIDomain:
         unpack_rows(columns, slot[stay.size:], received)
         self._build_view(sim, new, new_keys[order], self.halo_margin)
 
-    def _imbalanced(self, n_own: int) -> bool:
+    def _imbalanced(self, n_total: int) -> bool:
         """Whether the steps since the last partition took more than 1 + imbalance_threshold
         times as long as balanced ones would have, in the work model of _partition; judged only
         over at least one update per particle (a few steps say little). Folds the steps since the
@@ -403,9 +394,8 @@ class MPIDomain:
         busiest = loads[:, :, 0].max(axis=0).sum() + STEP_COST * loads[:, :, 1].max(axis=0).sum()
         mean = (loads[:, :, 0].sum() + STEP_COST * loads[:, :, 1].sum()) / self.size
         self._balance += [busiest, mean, loads[:, :, 0].sum()]
-        total = self._array_reduce(np.array([float(n_own)]), MPI.SUM)[0]
         busiest, mean, updates = self._balance
-        return updates >= total and busiest > (1 + self.imbalance_threshold) * mean
+        return updates >= n_total and busiest > (1 + self.imbalance_threshold) * mean
 
     def _partition(self, keys, bins) -> np.ndarray:
         """Splits of the curve for the particles' current keys and time-step bins that minimise
@@ -526,7 +516,7 @@ class MPIDomain:
     def loops(self, sim, active, stages) -> None:
         """Run the stages on this rank's active particles in its view (see the module doc)."""
         if not self._copies_current:              # after the start-up, which has no step summary
-            self._send_changed(self._touched)
+            self._finish_refresh(self._start_touched_refresh())
         elif self._touched.any():
             raise RunError("MPI decomposition: particles changed between the step summary and the loops")
         self._touched[:] = False

@@ -55,7 +55,8 @@ class InvariantChecker:
         for name in p.field_names():
             arr = p[name]
             if arr.dtype.kind == "f":
-                self._bound(sim, ~np.isfinite(arr.reshape(p.n, -1)).all(axis=1), f"field {name!r} is NaN or infinite")
+                self._bound(sim, ~np.isfinite(arr.reshape(p.n, -1)).all(axis=1),
+                            f"field {name!r} is NaN or infinite")
         u_min = sim.core_params["u_min"]
         self._bound(sim, p.u < u_min * (1 - 1e-12), f"u below the floor {u_min:.6g}")
         if p.has("A"):

@@ -22,7 +22,7 @@ from .effects import effect_classes
 from .ic_file import read_ic_file, share
 from .kernels import KernelFunction
 from .particles import ParticleSet
-from .restart import read_restart, write_restart
+from .restart import read_restart, restart_paths, write_restart
 from .run_errors import RunError
 from .run_files import StatisticsFile, TimestepsFile, compute_statistics
 from .scheme import get_scheme
@@ -467,7 +467,7 @@ class Simulation:
         arrays["tree_keys"] = self.tree_keys
         cfg = self.scene.sections["Restarts"]
         whole = self.domain.gather_restart(arrays, self._state())
-        path = self.restart_folder() / f"{cfg['basename']}.rst.hdf5"
+        path = restart_paths(self.restart_folder(), cfg["basename"])[0]
         if whole is not None:
             path = write_restart(self.restart_folder(), cfg["basename"], *whole, cfg["save"])
         self._last_restart_wall = wallclock.perf_counter()
