@@ -38,6 +38,9 @@ class Scheme:
     thermodynamic_variable  "u" (energy) or "A" (entropy), for output metadata
     extra_init_density      rerun the density loop once after convert_quantities at start-up
                             (pressure-entropy: the weights A^(1/gamma) are only known then)
+    energy_tolerance        bound on max |E(t) - E(0)| / E(0) of the total energy on a small Sod
+                            shock tube with global time-steps (the contract suite holds it)
+    feedback_sets           (field, value) pairs that feedback_reset sets besides the energy
     """
 
     name: str
@@ -48,6 +51,8 @@ class Scheme:
     description: str = ""
     thermodynamic_variable: str = "u"
     extra_init_density: bool = False
+    energy_tolerance: float = 1e-3
+    feedback_sets: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self):
         bad = [l for l in self.loops if l not in LOOPS]
