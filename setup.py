@@ -1,4 +1,5 @@
-"""Build every Cython extension of the package (-O3; OpenMP when a test compile shows the compiler has it)."""
+"""Build every Cython extension of the package (-O3; OpenMP when a test compile shows the compiler
+has it), after generating each built-in scheme's loop module from its declaration."""
 import os
 import shutil
 import subprocess
@@ -13,6 +14,19 @@ from setuptools.command.build_ext import build_ext
 
 ROOT = Path(__file__).parent
 EXTENSION_DIRS = ("sphcore", "schemes")
+sys.path.insert(0, str(ROOT))
+
+
+def write_scheme_modules() -> None:
+    """The generated _loops.pyx of every built-in scheme (sphcore.plugin_build)."""
+    from schemes import SCHEMES
+    from sphcore.plugin_build import PluginBuildError, write_module
+
+    for scheme in SCHEMES:
+        try:
+            write_module(scheme)
+        except PluginBuildError as exc:
+            sys.exit(f"error: {exc}")
 
 
 def compiler_has_openmp() -> bool:
@@ -45,6 +59,7 @@ def find_extensions(openmp: bool):
     return exts
 
 
+write_scheme_modules()
 OPENMP = compiler_has_openmp()
 if not OPENMP:
     print("warning: the C compiler has no OpenMP; building serial extensions", file=sys.stderr)

@@ -12,9 +12,8 @@ from pathlib import Path
 import tempfile
 
 
-from sphcore.config import load_scene
 from sphcore.openmp import has_openmp, set_num_threads
-from sphcore.problems import get_problem
+from sphcore.scenes import load
 from sphcore.scheme import get_scheme
 from sphcore.simulation import Simulation
 
@@ -23,8 +22,7 @@ SEDOV = Path(__file__).resolve().parent.parent / "configs" / "sedov_3d.yml"
 
 
 def _sod(scheme: str, resolution: int, out: Path) -> Simulation:
-    scene = load_scene(str(SCENE), [f"InitialConditions:resolution={resolution}"], scheme,
-                       scheme_lookup=get_scheme, problem_lookup=get_problem)
+    scene = load(str(SCENE), [f"InitialConditions:resolution={resolution}"], scheme)
     return Simulation(scene, out, overwrite=True, progress=False)
 
 
@@ -81,8 +79,7 @@ def sedov_steps(scheme: str, out: Path, resolution: int) -> list:
     """3D Sedov to t = 0.05 with individual and with global time-steps: the saving of individual steps."""
     rows = []
     for mode, over in (("individual", []), ("global", ["TimeIntegration:global_timestep=1"])):
-        scene = load_scene(str(SEDOV), [f"InitialConditions:resolution={resolution}", *over], scheme,
-                           scheme_lookup=get_scheme, problem_lookup=get_problem)
+        scene = load(str(SEDOV), [f"InitialConditions:resolution={resolution}", *over], scheme)
         sim = Simulation(scene, out / f"sedov_{scheme}_{mode}", overwrite=True, progress=False)
         s = sim.run()
         rows.append((scheme, mode, sim.particles.n, s["steps"], s["updates"], s["wall_time"],

@@ -682,10 +682,9 @@ def run_one(case_name: str, scheme: str, size: str, run_dir: str, threads: int |
             enforce: bool = True) -> dict:
     """Run one case x scheme in check mode; returns (and writes to run_dir/result.json) its record.
     enforce=False records the energy and momentum budgets without stopping on them (measuring)."""
-    from sphcore.config import ConfigWarning, load_scene
+    from sphcore.config import ConfigWarning
     from sphcore.invariants import InvariantViolation
-    from sphcore.problems import get_problem
-    from sphcore.scheme import get_scheme
+    from sphcore.scenes import load
     from sphcore.simulation import Simulation
 
     if threads:
@@ -703,8 +702,7 @@ def run_one(case_name: str, scheme: str, size: str, run_dir: str, threads: int |
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConfigWarning)
-            scene = load_scene(CONFIGS / case.scene, case.overrides[size], scheme=scheme,
-                               scheme_lookup=get_scheme, problem_lookup=get_problem)
+            scene = load(CONFIGS / case.scene, case.overrides[size], scheme=scheme)
         ics = case.build(size) if case.build is not None else None
         sim = Simulation(scene, out, overwrite=True, progress=False, ics=ics)
         floor_tol = ENTROPY_FLOOR_TOLERANCE if sim.scheme.thermodynamic_variable == "A" else 0.0

@@ -66,9 +66,10 @@ from pathlib import Path
 
 import numpy as np
 
-from sphcore.config import ConfigError, ConfigWarning, load_scene, parse_override
+from sphcore.config import ConfigError, ConfigWarning, parse_override
 from sphcore.problems import get_problem
 from sphcore.run_files import STATISTICS_COLUMNS
+from sphcore.scenes import load
 from sphcore.scheme import get_scheme, registry
 from sphcore.snapshot import read_snapshot
 
@@ -178,8 +179,7 @@ def _scheme_source_dir(scheme_name: str):
     """The folder of a scheme plugin's package (None if the scheme is unknown)."""
     try:
         scheme = get_scheme(scheme_name)
-        package = scheme.module.rpartition(".")[0] or scheme.module
-        spec = importlib.util.find_spec(package)
+        spec = importlib.util.find_spec(scheme.package)
     except (KeyError, ImportError, ValueError):
         return None
     if spec is None:
@@ -1126,8 +1126,7 @@ def _base_scene(path: Path, fixed: list, schemes: list):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConfigWarning)
-                return load_scene(str(path), fixed, name, scheme_lookup=get_scheme,
-                                  problem_lookup=get_problem)
+                return load(str(path), fixed, name)
         except ConfigError as exc:
             first_error = first_error or exc
     raise first_error

@@ -453,6 +453,9 @@ class MPIDomain:
         """Make the local view of the own particles `own` ((key, id) order, Morton keys `keys`):
         receive copies of the remote particles within reach, merge in curve order, and hand the
         integrator the own block of it."""
+        if sim.scheme.loops[-1] == "exchange":
+            raise RunError(f"scheme {sim.scheme.name!r}: the pair-exchange loop does not run under MPI "
+                           "yet (the copies' activity is not exchanged); run it on one rank")
         gamma = sim.kernel.gamma
         H = gamma * own.h
         h_min = self.min(float(own.h.min()) if own.n else np.inf)

@@ -8,10 +8,10 @@ import time
 import warnings
 from pathlib import Path
 
-from sphcore.config import ConfigWarning, load_scene
+from sphcore.config import ConfigWarning
 from sphcore.domain import DEFAULT_HALO_MARGIN
-from sphcore.problems import get_problem
-from sphcore.scheme import get_scheme, registry
+from sphcore.scenes import load as load_scene_file
+from sphcore.scheme import registry
 
 
 
@@ -20,8 +20,7 @@ def load(args):
     overrides = list(args.overrides) + list(getattr(args, "swift_overrides", []))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConfigWarning)
-        scene = load_scene(args.scene, overrides, args.scheme, scheme_lookup=get_scheme,
-                           problem_lookup=get_problem)
+        scene = load_scene_file(args.scene, overrides, args.scheme)
     for message in scene.warnings:
         print(f"sph: warning: {message}", file=sys.stderr)
     return scene

@@ -133,6 +133,7 @@ class ParamSpec:
     maximum: float | None = None
     exclusive_minimum: bool = False
     exclusive_maximum: bool = False
+    c_name: str | None = None
 
     def __post_init__(self):
         if self.type not in _KINDS:
@@ -241,9 +242,6 @@ def _positive(name: str, doc: str, default: Any = REQUIRED) -> ParamSpec:
 _UNITS = ("Mass", "Length", "Velocity", "Current", "Temp")
 _KERNELS = ("cubic_spline", "quartic_spline", "quintic_spline",
             "wendland_c2", "wendland_c4", "wendland_c6")
-_SWIFT_SCHEME_KEYS = frozenset({
-    "viscosity_alpha", "viscosity_alpha_max", "viscosity_alpha_min", "viscosity_length",
-    "diffusion_alpha", "diffusion_beta", "diffusion_alpha_max", "diffusion_alpha_min"})
 
 SECTIONS: dict[str, Section] = {s.name: s for s in (
     Section("InternalUnitSystem", tuple(
@@ -295,8 +293,8 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
         ParamSpec("kernel", str, "quartic_spline", "SPH kernel", choices=_KERNELS),
         ParamSpec("adiabatic_index", float, 5.0 / 3.0, "gamma of the ideal gas",
                   minimum=1.0, exclusive_minimum=True),
-    ), ignored=_SWIFT_SCHEME_KEYS | {"particle_splitting", "particle_splitting_mass_threshold",
-                                     "generate_random_ids"}),
+    ), ignored=frozenset({"particle_splitting", "particle_splitting_mass_threshold",
+                          "generate_random_ids"})),
     Section("InitialConditions", (
         ParamSpec("periodic", bool, True, "periodic box"),
         _positive("smoothing_length_scaling", "factor applied to the ICs' smoothing lengths", 1.0),
@@ -542,7 +540,7 @@ def _validate(schema: Section, values: dict, sources: _Sources, messages: list[s
     return result
 
 
-def _resolve_scheme(raw: dict, scheme: str | None, default_scheme: str,
+def _resolve_scheme(raw: dict, scheme: str | None, default_scheme: str | None,
                     scheme_lookup: Callable[[str], Any], sources: _Sources) -> tuple[str, Any]:
     """The scheme name (``--scheme`` > ``Scheme:name`` > default) and the looked-up scheme."""
     given = _validate(SECTIONS["Scheme"], _section_values(raw, "Scheme", sources), sources, [])
@@ -550,8 +548,10 @@ def _resolve_scheme(raw: dict, scheme: str | None, default_scheme: str,
         name, where, note = scheme, "--scheme", ""
     elif given["name"] is not None:
         name, where, note = given["name"], sources("Scheme", "name"), ""
-    else:
+    elif default_scheme is not None:
         name, where, note = default_scheme, sources.path, " (the default)"
+    else:
+        raise ConfigError(f"{sources.path}: no hydro scheme: give Scheme:name or --scheme")
     try:
         return name, scheme_lookup(name)
     except KeyError as exc:
@@ -617,14 +617,15 @@ _CHECKS = {"TimeIntegration": _check_time_integration, "SPH": _check_sph}
 
 def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: str | None = None,
                *, scheme_lookup: Callable[[str], Any], problem_lookup: Callable[[str], Any],
-               default_scheme: str = "traditional",
+               default_scheme: str | None = None, scheme_keys: Iterable[str] = (),
                optional_sections: dict[str, Iterable[Any]] | None = None) -> Scene:
     """Read, override and validate a scene file; raise :class:`ConfigError` on any problem.
 
     ``overrides`` are ``Section:key=value`` or ``Section:key:value`` strings applied on top of the
     file. The scheme is ``scheme`` (the command line's ``--scheme``) if given, else
     ``Scheme:name``, else ``default_scheme``. ``scheme_lookup(name)`` returns an object whose
-    ``parameters`` extend ``SPH``; ``problem_lookup(name)`` returns a module whose ``PARAMETERS``
+    ``parameters`` extend ``SPH``; ``scheme_keys`` are the ``SPH`` keys of the other schemes (of
+    this package or SWIFT), accepted with a warning; ``problem_lookup(name)`` returns a module whose ``PARAMETERS``
     extend ``InitialConditions`` and whose ``DIMENSIONS`` list the allowed ``dimension`` values.
     Both raise KeyError for an unknown name. ``optional_sections`` maps the sections of physics
     effects to their parameters: such a section is validated and kept only when the scene has it.
@@ -644,7 +645,9 @@ def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: s
     scheme_name, scheme_obj = _resolve_scheme(raw, scheme, default_scheme, scheme_lookup, sources)
     ic_schema, dimensions = _initial_conditions_schema(raw, problem_lookup, sources)
     schemas = dict(SECTIONS, InitialConditions=ic_schema,
-                   SPH=SECTIONS["SPH"].extended(scheme_obj.parameters, f"scheme {scheme_name!r}"))
+                   SPH=dataclasses.replace(SECTIONS["SPH"], ignored=SECTIONS["SPH"].ignored
+                                           | frozenset(scheme_keys)).extended(
+                       scheme_obj.parameters, f"scheme {scheme_name!r}"))
     for name, params in optional_sections.items():
         if name in raw:
             schemas[name] = Section(name, tuple(_as_param_spec(p) for p in params))

@@ -1,23 +1,27 @@
 """The scheme protocol and the registry of hydro scheme plugins.
 
-A scheme is a :class:`Scheme` descriptor (name, fields, parameters, loops) plus a compiled module
-that instantiates the core's loop templates (``sphcore/templates/loops.pxi``) with its own inline
-hooks and pair interactions. Built-in schemes are the sub-packages of ``schemes/`` exposing
-``SCHEME``; third-party packages register theirs in the ``sphpkg.schemes`` entry-point group.
+A scheme is a :class:`Scheme` declaration (name, fields, parameters, loops) in its package's
+``__init__.py`` plus its compiled hooks (``hydro.pxi``); the build generates the module that
+instantiates the core's loops with them (:mod:`sphcore.plugin_build`). Schemes are found through
+the ``sphpkg.schemes`` entry-point group, the built-in ones and those of other packages alike: an
+entry point names a Scheme or a tuple of them.
 """
 from __future__ import annotations
 
 import difflib
 import importlib
-import pkgutil
 from dataclasses import dataclass
 from importlib.metadata import entry_points
+
+import numpy as np
 
 from .config import ParamSpec
 from .fields import FieldSpec
 
 ENTRY_POINT_GROUP = "sphpkg.schemes"
-LOOPS = ("density", "gradient", "force")
+#: The neighbour loops a scheme may run, in this order: density, optionally gradient, then either
+#: the one-sided force loop of SPH or the pair-exchange loop of conservative schemes.
+LOOPS = ("density", "gradient", "force", "exchange")
 
 
 class UnknownSchemeError(KeyError):
@@ -30,9 +34,11 @@ class Scheme:
     """What a scheme plugin declares.
 
     name         registry name (``sphenix``, ``anarchy-pe``, ``traditional``)
-    module       dotted path of its compiled module (instantiates sphcore/templates/loops.pxi)
-    fields       the scheme's own particle fields (core fields are always there)
-    parameters   its ``SPH:`` parameters, SWIFT names and defaults
+    package      its package (``__name__`` of the declaring ``__init__.py``): hooks in hydro.pxi
+    fields       the scheme's own particle fields (core fields are always there); the build makes
+                 the C struct of the hooks' ``x.s`` from them
+    parameters   its ``SPH:`` parameters, SWIFT names and defaults; ``x.sp`` of the hooks (C names:
+                 ParamSpec.c_name)
     loops        which neighbour loops it runs, in order, from LOOPS
     description  one line for ``sph schemes``
     thermodynamic_variable  "u" (energy) or "A" (entropy), for output metadata
@@ -41,10 +47,13 @@ class Scheme:
     energy_tolerance        bound on max |E(t) - E(0)| / E(0) of the total energy on a small Sod
                             shock tube with global time-steps (the contract suite holds it)
     feedback_sets           (field, value) pairs that feedback_reset sets besides the energy
+    default                 the scheme of a scene that names none (one registered scheme says so)
+    check_parameters        optional f(params) called at binding for checks across parameters
+                            (warnings); each parameter alone is validated by its ParamSpec
     """
 
     name: str
-    module: str
+    package: str
     fields: tuple[FieldSpec, ...]
     parameters: tuple[ParamSpec, ...]
     loops: tuple[str, ...] = ("density", "force")
@@ -53,21 +62,39 @@ class Scheme:
     extra_init_density: bool = False
     energy_tolerance: float = 1e-3
     feedback_sets: tuple[tuple[str, float], ...] = ()
+    default: bool = False
+    check_parameters: object = None
 
     def __post_init__(self):
-        bad = [l for l in self.loops if l not in LOOPS]
-        if bad or self.loops[0] != "density" or self.loops[-1] != "force":
-            raise ValueError(f"scheme {self.name!r}: loops must run density, [gradient,] force; got {self.loops}")
+        if tuple(self.loops) not in {("density", *middle, last) for middle in ((), ("gradient",))
+                                     for last in ("force", "exchange")}:
+            raise ValueError(f"scheme {self.name!r}: loops must run density, [gradient,] then force "
+                             f"or exchange; got {self.loops}")
+
+    @property
+    def module(self) -> str:
+        """Dotted path of the generated compiled module."""
+        return f"{self.package}._loops"
 
     def compiled(self):
         return importlib.import_module(self.module)
 
     def bind(self, particles, kernel, core_params: dict, params: dict, gamma: float) -> "BoundScheme":
-        """Declare the scheme's fields on the particle set and build its compiled state."""
+        """Declare the scheme's fields on the particle set and build its compiled state; `params`
+        are the validated SPH values (the scene's validation fills the defaults)."""
+        missing = [p.name for p in self.parameters if p.name not in params]
+        if missing:
+            raise KeyError(f"scheme {self.name!r}: no value for SPH:{', SPH:'.join(missing)}")
         for spec in self.fields:
             particles.declare(spec)
-        full = {p.name: params.get(p.name, p.default) for p in self.parameters}
+        full = {p.name: params[p.name] for p in self.parameters}
+        if self.check_parameters is not None:
+            self.check_parameters(full)
         return BoundScheme(self, particles, kernel, core_params, full, gamma)
+
+
+def _indices(idx) -> np.ndarray:
+    return np.ascontiguousarray(np.atleast_1d(idx), dtype=np.intc)
 
 
 class BoundScheme:
@@ -92,94 +119,86 @@ class BoundScheme:
     def density(self, tree, active, h_seen=None):
         """Density loop with the h iteration; returns the number of iterations. `h_seen`: see the
         loop template (sphcore/templates/loops.pxi)."""
-        return self._mod.density(self._state, tree, active, h_seen)
+        return self._mod.run_density(self._state, tree, active, h_seen)
 
     def gradient(self, tree, active, prepare: bool = True):
         """Gradient loop, then prepare_force unless `prepare` is false (see prepare_force)."""
         if "gradient" in self.scheme.loops:
-            self._mod.gradient(self._state, tree, active, prepare)
+            self._mod.run_gradient(self._state, tree, active, prepare)
 
     def prepare_force(self, active):
         """prepare_force of the active particles, after gradient(..., prepare=False) calls on
         parts of them."""
         if "gradient" in self.scheme.loops:
-            self._mod.prepare_force(self._state, active)
+            self._mod.run_prepare_force(self._state, active)
 
     def force(self, tree, active):
-        self._mod.force(self._state, tree, active)
+        self._mod.run_force(self._state, tree, active)
 
     def drift(self, dt: float, first: int = 0, last: int = -1) -> float:
         """Drift every particle by dt; returns the largest |v_full|^2 [internal units] of
         particles first..last-1 (last = -1: to the end)."""
-        return self._mod.drift(self._state, dt, first, last)
+        return self._mod.run_drift(self._state, dt, first, last)
 
     def kick(self, active, dt: float):
-        self._mod.kick(self._state, active, dt)
+        self._mod.run_kick(self._state, active, dt)
 
     def reset_predicted(self, active):
-        self._mod.reset_predicted(self._state, active)
+        self._mod.run_reset_predicted(self._state, active)
 
     def timesteps(self, active):
-        return self._mod.timesteps(self._state, active)
+        return self._mod.run_timesteps(self._state, active)
 
     def convert_quantities(self):
-        self._mod.convert_quantities(self._state)
+        self._mod.run_convert_quantities(self._state)
 
     def energy_rate(self, idx):
-        """du/dt of particles idx from the last force loop [energy per mass per time]."""
-        rate = getattr(self._mod, "energy_rate", None)
-        return rate(self._state, idx) if rate is not None else self._particles["du_dt"][idx]
+        """du/dt of particles idx from the last force loop and the effects [energy per mass per time]."""
+        return self._mod.run_energy_rate(self._state, _indices(idx))
 
     def full_energy(self, idx):
-        """Specific internal energy at the last kick (u_full) of particles idx."""
-        full = getattr(self._mod, "full_energy", None)
-        if full is not None:
-            return full(self._state, idx)
-        return self._particles["u_full" if self._particles.has("u_full") else "u"][idx]
+        """Specific internal energy of particles idx at their last kick."""
+        return self._mod.run_full_energy(self._state, _indices(idx))
 
     def add_energy_rate(self, idx, du_dt):
         """Add an effect's du/dt (cooling) to particles idx, in the scheme's own variable."""
-        add = getattr(self._mod, "add_energy_rate", None)
-        if add is not None:
-            add(self._state, idx, du_dt)
-        else:
-            self._particles["du_dt"][idx] += du_dt
+        self._mod.run_add_energy_rate(self._state, _indices(idx), du_dt)
 
     def feedback_reset(self, indices, u_new):
         """Inject energy: set the specific internal energy of particles `indices` to `u_new` with the
         scheme's feedback reset (switches, pressure, signal velocity)."""
-        reset = getattr(self._mod, "feedback_reset", None)
-        if reset is None:
-            raise NotImplementedError(f"scheme {self.name!r} has no feedback_reset")
-        for i, u in zip(indices, u_new):
-            reset(self._state, int(i), float(u))
+        self._mod.run_feedback_reset(self._state, _indices(indices), u_new)
 
     def refit(self, tree):
         self._mod.refit(self._state, tree)
 
 
-def _builtin_schemes() -> dict:
-    import schemes
-
-    found = {}
-    for info in pkgutil.iter_modules(schemes.__path__):
-        if info.ispkg:
-            mod = importlib.import_module(f"schemes.{info.name}")
-            scheme = getattr(mod, "SCHEME", None)
-            if isinstance(scheme, Scheme):
-                found[scheme.name] = scheme
-    return found
+def _declared(entry, value) -> tuple:
+    """The Schemes an entry point names (one, or a tuple of them)."""
+    found = value if isinstance(value, (tuple, list)) else (value,)
+    for scheme in found:
+        if not isinstance(scheme, Scheme):
+            raise TypeError(f"entry point {entry.name!r} of {ENTRY_POINT_GROUP} names {scheme!r}, "
+                            "not a sphcore.scheme.Scheme")
+    return tuple(found)
 
 
 def registry() -> dict:
-    """All schemes by name: built-ins, then entry points of ENTRY_POINT_GROUP."""
-    found = _builtin_schemes()
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
-        scheme = ep.load()
-        if not isinstance(scheme, Scheme):
-            raise TypeError(f"entry point {ep.name!r} of {ENTRY_POINT_GROUP} is not a sphcore.scheme.Scheme")
-        found.setdefault(scheme.name, scheme)
+    """All schemes by name, from the entry points of ENTRY_POINT_GROUP (the package's own built-in
+    schemes first)."""
+    found = {}
+    for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.value.split(":")[0] != "schemes"):
+        for scheme in _declared(ep, ep.load()):
+            found.setdefault(scheme.name, scheme)
     return found
+
+
+def default_scheme() -> str:
+    """The name of the registered scheme declared as the default."""
+    defaults = sorted(name for name, s in registry().items() if s.default)
+    if len(defaults) != 1:
+        raise RuntimeError(f"exactly one registered scheme must be the default, found {defaults or 'none'}")
+    return defaults[0]
 
 
 def get_scheme(name: str) -> Scheme:

@@ -4,8 +4,8 @@ The pressure-entropy core of SWIFT's `PressureEntropy` scheme (Hopkins 2013 sect
 21, 22: smoothed pressure Pbar = Y^gamma from the weights A^(1/gamma)) with exactly the switches and
 dissipation terms of SWIFT's `AnarchyPU` (Cullen & Dehnen-like viscosity switch with exponential
 decay, Laplacian-driven conduction), the heating converted to an entropy rate. The thermodynamic
-variable is the entropic function A. Equations: spec/schemes.md section 3 (and 4.2-4.3 for the
-switches and dissipation it reuses); the compiled hooks are in ``hydro.pyx``.
+variable is the entropic function A. Equations: docs/schemes/anarchy_pe.md; the compiled hooks are
+in ``hydro.pxi``.
 
 The core's ``u`` field always holds the derived u = A rhobar^(gamma-1)/(gamma-1) and ``P`` the
 smoothed pressure Pbar = A rhobar^gamma, so statistics and snapshots need no special case.
@@ -23,26 +23,27 @@ ENTROPY_WEIGHT = {"M": -0.4, "L": 2.4, "t": -1.2}
 
 SCHEME = Scheme(
     name="anarchy-pe",
-    module="schemes.anarchy_pe.hydro",
+    package=__name__,
     description="pressure-entropy SPH with ANARCHY viscosity and conduction switches (EAGLE-like)",
     loops=("density", "gradient", "force"),
+    feedback_sets=(("alpha_V", 2.0), ("alpha_D", 0.0)),
     thermodynamic_variable="A",
     extra_init_density=True,
     parameters=(
         ParamSpec("viscosity_alpha", float, 0.1, doc="initial artificial viscosity alpha_V",
-                  minimum=0.0),
-        ParamSpec("viscosity_alpha_min", float, 0.0, doc="floor of alpha_V", minimum=0.0),
+                  minimum=0.0, c_name="alpha_V_init"),
+        ParamSpec("viscosity_alpha_min", float, 0.0, doc="floor of alpha_V", minimum=0.0, c_name="alpha_V_min"),
         ParamSpec("viscosity_alpha_max", float, 2.0, doc="largest alpha_V the switch can reach",
-                  minimum=0.0),
+                  minimum=0.0, c_name="alpha_V_max"),
         ParamSpec("viscosity_length", float, 0.25,
                   doc="ell_V: alpha_V decays as exp(-ell_V c dt / H) towards its local value",
-                  minimum=0.0),
+                  minimum=0.0, c_name="ell_V"),
         ParamSpec("diffusion_alpha", float, 0.0, doc="initial conduction coefficient alpha_D",
-                  minimum=0.0),
+                  minimum=0.0, c_name="alpha_D_init"),
         ParamSpec("diffusion_beta", float, 0.01,
-                  doc="beta_D: growth rate of alpha_D from H lap(u) / sqrt(u)", minimum=0.0),
-        ParamSpec("diffusion_alpha_min", float, 0.0, doc="floor of alpha_D", minimum=0.0),
-        ParamSpec("diffusion_alpha_max", float, 1.0, doc="largest alpha_D", minimum=0.0),
+                  doc="beta_D: growth rate of alpha_D from H lap(u) / sqrt(u)", minimum=0.0, c_name="beta_D"),
+        ParamSpec("diffusion_alpha_min", float, 0.0, doc="floor of alpha_D", minimum=0.0, c_name="alpha_D_min"),
+        ParamSpec("diffusion_alpha_max", float, 1.0, doc="largest alpha_D", minimum=0.0, c_name="alpha_D_max"),
     ),
     fields=(
         FieldSpec("A_full", units=ENTROPY, description="Entropic function A at the last kick"),

@@ -3,39 +3,57 @@
 Density-energy SPH with a Cullen & Dehnen-type viscosity switch (explicit time derivative of
 div v, Balsara limiter), energy diffusion (conduction) driven by the Laplacian of u, the
 pressure-weighted pair diffusion coefficient and the viscosity-based ("shock") diffusion limiter.
-Equations: spec/schemes.md section 2; the compiled hooks are in ``hydro.pyx``.
+Equations: docs/schemes/sphenix.md; the compiled hooks are in ``hydro.pxi``.
 """
+import warnings
+
 from sphcore.config import ParamSpec
 from sphcore.fields import (DIMENSIONLESS, FieldSpec, INVERSE_TIME, INVERSE_TIME2, MASS,
                             SPECIFIC_ENERGY, SPECIFIC_ENERGY_RATE)
 from sphcore.scheme import Scheme
 
+#: alpha_V given to a particle heated by feedback (hydro.pxi ALPHA_V_FEEDBACK_RESET).
+ALPHA_V_FEEDBACK_RESET = 2.0
+
+
+def check_parameters(params: dict) -> None:
+    """Warn when the diffusion limiter would make alpha_D negative next to heated particles."""
+    if params["diffusion_limiter"] and ALPHA_V_FEEDBACK_RESET > params["viscosity_alpha_max"]:
+        warnings.warn(
+            f"sphenix: the feedback reset alpha_V = {ALPHA_V_FEEDBACK_RESET} exceeds "
+            f"SPH:viscosity_alpha_max = {params['viscosity_alpha_max']}; the diffusion limiter gives "
+            "a negative alpha_D next to particles heated by feedback (as SWIFT does)", RuntimeWarning,
+            stacklevel=3)
+
+
 SCHEME = Scheme(
     name="sphenix",
-    module="schemes.sphenix.hydro",
+    package=__name__,
     description="density-energy SPH with viscosity and conduction switches (SWIFT SPHENIX)",
     loops=("density", "gradient", "force"),
+    feedback_sets=(("alpha_V", ALPHA_V_FEEDBACK_RESET), ("alpha_D", 0.0)),
+    check_parameters=check_parameters,
     parameters=(
         ParamSpec("viscosity_alpha", float, 0.1, doc="initial artificial viscosity alpha_V",
-                  minimum=0.0),
+                  minimum=0.0, c_name="alpha_V_init"),
         ParamSpec("viscosity_alpha_max", float, 2.0, doc="largest alpha_V the switch can reach",
-                  minimum=0.0, exclusive_minimum=True),
-        ParamSpec("viscosity_alpha_min", float, 0.0, doc="floor of alpha_V", minimum=0.0),
+                  minimum=0.0, exclusive_minimum=True, c_name="alpha_V_max"),
+        ParamSpec("viscosity_alpha_min", float, 0.0, doc="floor of alpha_V", minimum=0.0, c_name="alpha_V_min"),
         ParamSpec("viscosity_length", float, 0.05,
                   doc="ell_V: alpha_V decays at the rate ell_V c / H (implicit update)",
-                  minimum=0.0),
+                  minimum=0.0, c_name="ell_V"),
         ParamSpec("diffusion_alpha", float, 0.0, doc="initial conduction coefficient alpha_D",
-                  minimum=0.0),
+                  minimum=0.0, c_name="alpha_D_init"),
         ParamSpec("diffusion_beta", float, 1.0,
-                  doc="beta_D: growth rate of alpha_D from H lap(u) / sqrt(u)", minimum=0.0),
+                  doc="beta_D: growth rate of alpha_D from H lap(u) / sqrt(u)", minimum=0.0, c_name="beta_D"),
         ParamSpec("diffusion_alpha_max", float, 1.0,
                   doc="largest alpha_D (the shock limiter scales it down near viscous flows)",
-                  minimum=0.0),
-        ParamSpec("diffusion_alpha_min", float, 0.0, doc="floor of alpha_D", minimum=0.0),
+                  minimum=0.0, c_name="alpha_D_max"),
+        ParamSpec("diffusion_alpha_min", float, 0.0, doc="floor of alpha_D", minimum=0.0, c_name="alpha_D_min"),
         ParamSpec("diffusion_limiter", bool, True,
                   doc="debug/ablation switch, not a SWIFT key: true (SWIFT) caps alpha_D at "
                       "diffusion_alpha_max (1 - max_ngb alpha_V / viscosity_alpha_max); false "
-                      "caps it at diffusion_alpha_max only"),
+                      "caps it at diffusion_alpha_max only", c_name="limiter"),
     ),
     fields=(
         FieldSpec("u_full", units=SPECIFIC_ENERGY, description="Internal energy at the last kick"),

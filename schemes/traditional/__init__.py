@@ -5,11 +5,13 @@ from sphcore.scheme import Scheme
 
 SCHEME = Scheme(
     name="traditional",
-    module="schemes.traditional.hydro",
+    package=__name__,
+    default=True,
     description="density-energy SPH with fixed viscosity and a Balsara switch (SWIFT Minimal)",
     loops=("density", "force"),
     parameters=(
-        ParamSpec("viscosity_alpha", float, 0.8, doc="fixed artificial viscosity alpha", minimum=0.0),
+        ParamSpec("viscosity_alpha", float, 0.8, doc="fixed artificial viscosity alpha", minimum=0.0,
+                  c_name="alpha"),
     ),
     fields=(
         FieldSpec("u_full", units=SPECIFIC_ENERGY, description="Internal energy at the last kick"),

@@ -50,8 +50,6 @@ from ..run_errors import RunError
 FORMAT_VERSION = 1
 #: Kernel of the relaxation when the caller names none (the default of ``SPH:kernel``).
 DEFAULT_KERNEL = "quartic_spline"
-#: Scheme that relaxes the glass (the cheapest: density and force loops only).
-RELAXATION_SCHEME = "traditional"
 #: Velocities are multiplied by this after every step (strong damping: an e-folding every ~10 steps,
 #: about two sound crossings of a particle spacing). Relaxing 2D 16^2 to 0.2 per cent took 213 steps
 #: with 0.9, 416 with 0.8 and 1232 with 0.5.
@@ -179,12 +177,11 @@ def _check_support(dim: int, n: int, kernel: str, eta: float) -> None:
 @contextlib.contextmanager
 def _box_simulation(x: np.ndarray, dim: int, kernel: str, eta: float):
     """A Simulation of equal-mass particles at ``x`` (N, 3) in the periodic unit box, at rest with
-    u = U_RELAX, run by the RELAXATION_SCHEME with global time-steps (nothing is written to disk)."""
-    from ..config import load_scene
+    u = U_RELAX, run by the registry's default scheme with global time-steps (nothing is written to disk)."""
     from ..initial_conditions import InitialConditions
-    from ..scheme import get_scheme
+    from ..scenes import load
+    from ..scheme import default_scheme
     from ..simulation import Simulation
-    from . import get_problem
 
     N = len(x)
     m = 1.0 / N
@@ -195,9 +192,9 @@ def _box_simulation(x: np.ndarray, dim: int, kernel: str, eta: float):
         source=f"glass ({dim}D, {N} particles)")
     with tempfile.TemporaryDirectory(prefix="sph-glass-") as tmp:
         scene_file = Path(tmp) / "glass.yml"
-        scene_file.write_text(_SCENE.format(scheme=RELAXATION_SCHEME, eta=float(eta), cfl=CFL,
+        scene_file.write_text(_SCENE.format(scheme=default_scheme(), eta=float(eta), cfl=CFL,
                                             kernel=kernel, gamma=GAMMA))
-        scene = load_scene(scene_file, scheme_lookup=get_scheme, problem_lookup=get_problem)
+        scene = load(scene_file)
         yield Simulation(scene, Path(tmp) / "out", progress=False, ics=ics)
 
 
@@ -214,7 +211,7 @@ def relax(dim: int, n: int, kernel: str = DEFAULT_KERNEL, eta: float = 1.2348, *
           max_steps: int = MAX_STEPS) -> Glass:
     """Relax ``n^dim`` random particles of the periodic unit box into a glass (no cache).
 
-    Steps the :data:`RELAXATION_SCHEME` with global time-steps, damping the velocities by
+    Steps the registry's default scheme with global time-steps, damping the velocities by
     :data:`DAMPING` and resetting u to :data:`U_RELAX` after every step, until the density noise of
     the last density loop is below ``tolerance``; raises GlassError after ``max_steps``.
     seed: of the random start (default: one derived from dim and n, so a glass is reproducible).
@@ -233,7 +230,7 @@ def relax(dim: int, n: int, kernel: str = DEFAULT_KERNEL, eta: float = 1.2348, *
         sim.initialise()
         noise = density_noise(p.rho)
         steps = 0
-        thermal = [name for name in ("u", "u_full") if p.has(name)]
+        everyone = np.arange(p.n)
         while noise >= tolerance:
             if steps >= max_steps:
                 raise GlassError(f"glass ({dim}D, {n} per side, {kernel}, eta {eta:g}): density noise "
@@ -243,10 +240,8 @@ def relax(dim: int, n: int, kernel: str = DEFAULT_KERNEL, eta: float = 1.2348, *
             noise = density_noise(p.rho)   # the density loop of this step, at these positions
             p.v[:] *= DAMPING
             p.v_full[:] *= DAMPING
-            for name in thermal:
-                p[name] = U_RELAX
-            if p.has("du_dt"):
-                p["du_dt"] = 0.0
+            sim.hydro.feedback_reset(everyone, U_RELAX)
+            sim.hydro.add_energy_rate(everyone, -sim.hydro.energy_rate(everyone))
         p.wrap_positions()
         x = np.array(p.x[np.argsort(p.ids)])
     return Glass(x=x, dim=dim, n=n, kernel=kernel, eta=float(eta), noise=noise, steps=steps,

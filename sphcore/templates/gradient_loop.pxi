@@ -1,14 +1,6 @@
-# Gradient loop skeleton (gather, r < H_i), for schemes that run one (SPHENIX, ANARCHY-*).
-# Include after loops.pxi. The scheme defines `GradientAcc` and
-#   scheme_gradient_begin(x, i, GradientAcc* a)            reset_gradient of i
-#   scheme_gradient_pair(x, i, j, r, dx, wi, wi_du, a)     kernel values at u = r/h_i
-#   scheme_end_gradient(x, i, a)                           store i's gradient results
-#   scheme_prepare_force(x, i)                             switches etc.; runs in a separate pass,
-#                                                          after every gradient sum is complete
-# and `loops` of its Scheme descriptor lists "gradient".
-
-
-KEEP_DENSITY_LISTS = True     # the gradient loop reuses the density loop's gather lists
+# Gradient loop skeleton (gather, r < H_i), for schemes that declare one: included by the generated
+# module after loops.pxi. Its hooks: reset_gradient, gradient_pair, end_gradient, and prepare_force,
+# which runs in a separate pass once every gradient sum is complete.
 
 
 cdef inline double min_image(double dx, double box, double half_box, int periodic) noexcept nogil:
@@ -21,11 +13,11 @@ cdef inline double min_image(double dx, double box, double half_box, int periodi
     return dx
 
 
-cdef inline void gradient_pair(Ctx* x, int i, int j, double r2, const double* dx, double hinv,
+cdef inline void visit_gradient_pair(Ctx* x, int i, int j, double r2, const double* dx, double hinv,
                                GradientAcc* acc) noexcept nogil:
     cdef double r = sqrt(r2), wi, wi_du
     kernel_deval(&x.k, r * hinv, &wi, &wi_du)
-    scheme_gradient_pair(x, i, j, r, dx, wi, wi_du, acc)
+    gradient_pair(x, i, j, r, dx, wi, wi_du, acc)
 
 
 cdef inline void gradient_particle(Ctx* x, const TreeData* t, int i, const Candidates* cand,
@@ -34,10 +26,10 @@ cdef inline void gradient_particle(Ctx* x, const TreeData* t, int i, const Candi
     cdef int q
     cdef double hinv = 1.0 / x.c.h[i]
     find_neighbours(t, x.c.x, x.c.h, x.k.gamma, i, support(x, i), False, cand, nb)
-    scheme_gradient_begin(x, i, &acc)
+    reset_gradient(x, i, &acc)
     for q in range(nb.n):
-        gradient_pair(x, i, nb.j[q], nb.r2[q], &nb.dx[3 * q], hinv, &acc)
-    scheme_end_gradient(x, i, &acc)
+        visit_gradient_pair(x, i, nb.j[q], nb.r2[q], &nb.dx[3 * q], hinv, &acc)
+    end_gradient(x, i, &acc)
 
 
 cdef inline bint has_list(const Ctx* x, const DensityLists* lists, int i) noexcept nogil:
@@ -54,14 +46,14 @@ cdef inline void gradient_particle_from_list(Ctx* x, int i, const DensityLists* 
     cdef int q, j, k
     cdef double dx[3]
     cdef double r2, hinv = 1.0 / c.h[i]
-    scheme_gradient_begin(x, i, &acc)
+    reset_gradient(x, i, &acc)
     for q in range(lists.count[i]):
         j = js[q]
         for k in range(3):
             dx[k] = min_image(c.x[3 * i + k] - c.x[3 * j + k], c.box[k], c.half_box[k], c.periodic[k])
         r2 = dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]
-        gradient_pair(x, i, j, r2, dx, hinv, &acc)
-    scheme_end_gradient(x, i, &acc)
+        visit_gradient_pair(x, i, j, r2, dx, hinv, &acc)
+    end_gradient(x, i, &acc)
 
 
 cdef int gradient_pass(Ctx* x, const TreeData* t, const int* groups, int n_groups,
@@ -97,7 +89,7 @@ cdef int gradient_pass(Ctx* x, const TreeData* t, const int* groups, int n_group
     return -failed[0]
 
 
-def gradient(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, bint prepare=True):
+def run_gradient(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, bint prepare=True):
     """Gradient loop for the active particles, then (unless `prepare` is false: a caller that
     splits the active particles runs prepare_force once every part is summed) their prepare_force
     hook."""
@@ -122,10 +114,10 @@ def gradient(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, bint
     finally:
         flags[active] = 0
     if prepare:
-        prepare_force(state, active)
+        run_prepare_force(state, active)
 
 
-def prepare_force(SchemeState state, cnp.ndarray[int, ndim=1] active):
+def run_prepare_force(SchemeState state, cnp.ndarray[int, ndim=1] active):
     """The prepare_force hook of the active particles, once all their gradient sums are done (it
     may change fields that neighbours' gradient sums read)."""
     cdef Ctx* x = &state.x
@@ -133,7 +125,7 @@ def prepare_force(SchemeState state, cnp.ndarray[int, ndim=1] active):
     cdef int k
     with nogil:
         for k in prange(act.shape[0], schedule="static"):
-            scheme_prepare_force(x, act[k])
+            prepare_force(x, act[k])
 
 
 def drop_density_lists(SchemeState state):

@@ -1,26 +1,10 @@
-# Loop skeletons of the core, instantiated inside each scheme's compiled module.
+# Loop skeletons of the core, instantiated for each scheme in the module the build generates from
+# the scheme's declaration (sphcore.plugin_build): the generated module defines `SchemeFields`,
+# `SchemeParams`, `Ctx` (context.pxi), `fill_scheme_fields`, `fill_scheme_params`,
+# `KEEP_DENSITY_LISTS` and `after_density`, includes the scheme's hooks (its hydro.pxi), then this
+# file. The hooks, with their signatures, are listed in sphcore.plugin_build.HOOKS.
 #
-# Include after the scheme has defined the accumulator structs `DensityAcc` and `ForceAcc`
-# (per-particle sums kept on the stack while i's neighbours are visited, so they stay in
-# registers) and these hooks (all `cdef inline ... noexcept nogil`, taking `Ctx* x`):
-#   scheme_density_init(x, i, DensityAcc* a)         start i's density sums
-#   scheme_density_pair(x, i, j, r, dx, wi, wi_du, a) gather pair, kernel values at u = r/h_i
-#   scheme_end_density(x, i, a)                        finish and store i's density sums
-#   scheme_no_neighbours(x, i)                      fallback when h reached h_max with no neighbours
-#   scheme_prepare_after_density(x, i)              prepare_gradient (or prepare_force) of i
-#   scheme_force_begin(x, i, ForceAcc* a)           start i's force sums (and cache i's inputs)
-#   scheme_force_pair(x, i, j, r, dx, a)            force pair, r < max(H_i, H_j); update a only
-#   scheme_end_force(x, i, a)                       store i's results
-#   scheme_predict_extra(x, i, dt)                  drift of the scheme's predicted quantities
-#   scheme_kick_extra(x, i, dt)                     kick of the evolved thermodynamic variable
-#   scheme_reset_predicted(x, i)                    after kick2: predicted = full values
-#   scheme_timestep(x, i) -> double                 the scheme's own time-step limit (or inf)
-#   scheme_convert_quantities(x, i)                 once after the first density pass
-#   scheme_fill_fields(SchemeFields*, particles) except -1
-#   scheme_fill_params(SchemeParams*, dict) except -1
-# and, with HAS_GRADIENT_LOOP (see gradient_loop.pxi), the gradient hooks.
-#
-# Rules the hooks rely on: every loop accumulates into active particle i only (one-sided; no
+# Rules the hooks rely on: the one-sided loops accumulate into the active particle i only (no
 # atomics, and results do not depend on the thread count); a pair function may read neighbour
 # fields only if no hook of the same pass writes them.
 
@@ -48,8 +32,7 @@ cdef signed char MIN_NGB_BIN_UNSET = 57      # N_BINS + 1: no neighbour with a s
 
 
 # The gather lists of the last density call, kept for the gradient loop (which needs exactly those
-# pairs: same positions, same h) when the scheme has one (gradient_loop.pxi sets KEEP_DENSITY_LISTS).
-cdef bint KEEP_DENSITY_LISTS = False
+# pairs: same positions, same h) when the scheme has one (the generated KEEP_DENSITY_LISTS).
 
 ctypedef struct ListArena:     # one thread's neighbour indices, list after list
     int* data
@@ -190,8 +173,8 @@ cdef class SchemeState:
         self.x.cp.time_base = core_params.get("time_base", 0.0)
         self.x.cp.max_iterations = core_params["max_ghost_iterations"]
         self.x.cp.mass_weighted_ngb = 1 if core_params["use_mass_weighted_num_ngb"] else 0
-        scheme_fill_fields(&self.x.s, particles)
-        scheme_fill_params(&self.x.sp, scheme_params)
+        fill_scheme_fields(&self.x.s, particles)
+        fill_scheme_params(&self.x.sp, scheme_params)
 
     def set_time_base(self, double time_base):
         self.x.cp.time_base = time_base
@@ -242,19 +225,6 @@ cdef inline int start_group(const Ctx* x, const TreeData* t, const TreeNode* gro
     return neighbours_reserve(&b.nb, b.group.n_particles)
 
 
-cdef inline double particle_dt(const Ctx* x, int i) noexcept nogil:
-    """Length of particle i's current time-step (0 for bin 0)."""
-    cdef int b = x.c.time_bin[i]
-    if b <= 0:
-        return 0.0
-    return (<double> (1ULL << (b + 1))) * x.cp.time_base
-
-
-cdef inline double support(const Ctx* x, int i) noexcept nogil:
-    """Compact support radius H_i = gamma_K h_i."""
-    return x.k.gamma * x.c.h[i]
-
-
 # ------------------------------------------------------------------------------------------------
 # Density loop and smoothing-length iteration (kernels.md section 5)
 
@@ -271,7 +241,7 @@ cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const 
     find_neighbours(t, c.x, c.h, x.k.gamma, i, H, False, cand, nb)
     if lists != NULL:
         density_lists_record(lists, tid, i, H, nb)
-    scheme_density_init(x, i, &acc)
+    init(x, i, &acc)
     for q in range(nb.n):
         j = nb.j[q]
         r = sqrt(nb.r2[q])
@@ -282,7 +252,7 @@ cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const 
         wc_dh -= dwdh
         rs += c.m[j] * wi
         rs_dh -= c.m[j] * dwdh
-        scheme_density_pair(x, i, j, r, &nb.dx[3 * q], wi, wi_du, &acc)
+        density_pair(x, i, j, r, &nb.dx[3 * q], wi, wi_du, &acc)
 
     cdef bint no_ngb = wc < 1e-5 * x.k.w_root
     cdef double h_new, f, fp, hd_inv, h
@@ -302,7 +272,7 @@ cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const 
         if x.cp.mass_weighted_ngb:
             c.wcount[i] = c.rho[i] / c.m[i]
             c.wcount_dh[i] = c.rho_dh[i] / c.m[i]
-        scheme_end_density(x, i, &acc)
+        end_density(x, i, &acc)
         N = c.wcount[i] * pow_dim(h_old, d)
         f = N - eta_d
         fp = (c.wcount_dh[i] * h_old + d * c.wcount[i]) * pow_dim(h_old, d) * hinv
@@ -330,7 +300,7 @@ cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const 
         return 1
     c.h[i] = x.cp.h_max
     if no_ngb:
-        scheme_no_neighbours(x, i)
+        has_no_neighbours(x, i)
     return 1
 
 
@@ -369,9 +339,9 @@ cdef int density_pass(Ctx* x, const TreeData* t, const int* groups, int n_groups
     return -failed[0]
 
 
-def density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, h_seen=None):
+def run_density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, h_seen=None):
     """Density loop with the smoothing-length iteration for the active particles (tree order
-    indices), then the scheme's prepare hook. Returns the number of iterations used; raises
+    indices), then the scheme's prepare hook (after_density). Returns the number of iterations used; raises
     RuntimeError naming the particles that did not converge. `h_seen` (optional float array over
     all particles) receives, for the active ones, the largest h at which their sums were taken
     (an MPI rank checks with it that its halo covered every iteration)."""
@@ -424,58 +394,11 @@ cdef int _density(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active,
             f"n {state.particles['n'][todo[:10]].tolist()} (raise SPH:max_ghost_iterations or check the ICs)")
     with nogil:
         for k in prange(n_act, schedule="static"):
-            scheme_prepare_after_density(x, act[k])
+            after_density(x, act[k])
     if lists != NULL and n > 0:
         memcpy(lists.x_copy, x.c.x, 3 * n * sizeof(double))
         lists.valid = 1
     return passes
-
-
-# ------------------------------------------------------------------------------------------------
-# Force loop: neighbours with r < max(H_i, H_j), accumulating into active i only
-
-cdef inline void force_particle(Ctx* x, const TreeData* t, int i, const Candidates* cand,
-                                Neighbours* nb) noexcept nogil:
-    """Force sums of active i over every j with r < max(H_i, H_j)."""
-    cdef ForceAcc acc          # on this thread's stack
-    cdef int q, j
-    cdef signed char min_bin = MIN_NGB_BIN_UNSET, b
-    find_neighbours(t, x.c.x, x.c.h, x.k.gamma, i, support(x, i), True, cand, nb)
-    scheme_force_begin(x, i, &acc)
-    for q in range(nb.n):
-        j = nb.j[q]
-        scheme_force_pair(x, i, j, sqrt(nb.r2[q]), &nb.dx[3 * q], &acc)
-        b = x.c.time_bin[j]
-        if 0 < b < min_bin:
-            min_bin = b
-    scheme_end_force(x, i, &acc)
-    x.c.min_ngb_bin[i] = min_bin
-
-
-cdef int force_pass(Ctx* x, const TreeData* t, const int* groups, int n_groups,
-                    const unsigned char* active) noexcept nogil:
-    cdef int gi, i
-    cdef int failed[1]
-    cdef const TreeNode* group
-    cdef LoopBuffers* buf      # one per thread: assigned inside the parallel block, so private
-    failed[0] = 0
-    with parallel():
-        buf = loop_buffers_new()
-        if buf == NULL:
-            failed[0] = 1
-        for gi in prange(n_groups, schedule="dynamic", chunksize=4):
-            if buf == NULL:
-                continue
-            group = &t.nodes[t.groups[groups[gi]]]
-            if start_group(x, t, group, flagged_reach(x, group, active), True, buf) != 0:
-                failed[0] = 1
-                continue
-            for i in range(group.start, group.start + group.count):
-                if not active[i]:
-                    continue
-                force_particle(x, t, i, &buf.group, &buf.nb)
-        loop_buffers_free(buf)
-    return -failed[0]
 
 
 cdef object active_groups(Tree tree, active):
@@ -494,29 +417,10 @@ def refit(SchemeState state, Tree tree):
     tree.refit(p.x, state.kernel.gamma * p.h)
 
 
-def force(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
-    """Force loop for the active particles (refits the tree to the converged H first)."""
-    cdef Ctx* x = &state.x
-    cdef int[::1] leaves = active_groups(tree, active)
-    if leaves.shape[0] == 0:
-        return
-    flags = state.flags
-    cdef unsigned char[::1] fl = flags
-    refit(state, tree)
-    flags[active] = 1
-    try:
-        with nogil:
-            if force_pass(x, &tree.data, &leaves[0], leaves.shape[0], &fl[0]) != 0:
-                with gil:
-                    raise MemoryError("force loop: out of memory for neighbour candidates")
-    finally:
-        flags[active] = 0
-
-
 # ------------------------------------------------------------------------------------------------
 # Per-particle operations of the integrator
 
-def drift(SchemeState state, double dt, int first=0, int last=-1):
+def run_drift(SchemeState state, double dt, int first=0, int last=-1):
     """Drift every particle by dt: x += v_full dt, v += a dt, the scheme's predictions; positions
     on periodic axes are wrapped back into [0, L) (a drift moves a particle less than one box).
     Returns the largest |v_full|^2 of particles first..last-1 (last = -1: to the end), which the
@@ -549,13 +453,13 @@ def drift(SchemeState state, double dt, int first=0, int last=-1):
                             xk = 0.0
                 c.x[3 * i + k] = xk
                 c.v[3 * i + k] += c.a[3 * i + k] * dt
-            scheme_predict_extra(x, i, dt)
+            predict_extra(x, i, dt)
             if c.h[i] > x.cp.h_max:          # the drift may not carry h past h_max
                 c.h[i] = x.cp.h_max
     return float(v2_max.max())
 
 
-def kick(SchemeState state, cnp.ndarray[int, ndim=1] active, cnp.ndarray[double, ndim=1] dt):
+def run_kick(SchemeState state, cnp.ndarray[int, ndim=1] active, cnp.ndarray[double, ndim=1] dt):
     """Kick particle active[k] by dt[k] (may be negative: the limiter undoes kicks):
     v_full += a dt and the scheme's kick of its thermodynamic variable."""
     cdef Ctx* x = &state.x
@@ -570,10 +474,10 @@ def kick(SchemeState state, cnp.ndarray[int, ndim=1] active, cnp.ndarray[double,
             i = act[kk]
             for k in range(3):
                 c.v_full[3 * i + k] += c.a[3 * i + k] * dtv[kk]
-            scheme_kick_extra(x, i, dtv[kk])
+            kick_extra(x, i, dtv[kk])
 
 
-def reset_predicted(SchemeState state, cnp.ndarray[int, ndim=1] active):
+def run_reset_predicted(SchemeState state, cnp.ndarray[int, ndim=1] active):
     """After kick2: predicted values become the full ones (v = v_full, scheme variables)."""
     cdef Ctx* x = &state.x
     cdef CoreFields* c = &x.c
@@ -584,10 +488,10 @@ def reset_predicted(SchemeState state, cnp.ndarray[int, ndim=1] active):
             i = act[kk]
             for k in range(3):
                 c.v[3 * i + k] = c.v_full[3 * i + k]
-            scheme_reset_predicted(x, i)
+            reset_predicted_values(x, i)
 
 
-def timesteps(SchemeState state, cnp.ndarray[int, ndim=1] active):
+def run_timesteps(SchemeState state, cnp.ndarray[int, ndim=1] active):
     """Time-step of each active particle: min(CFL, h-change limit, scheme limit) [time]."""
     cdef Ctx* x = &state.x
     cdef CoreFields* c = &x.c
@@ -603,14 +507,93 @@ def timesteps(SchemeState state, cnp.ndarray[int, ndim=1] active):
             dt_h = INFINITY
             if c.dh_dt[i] != 0.0:
                 dt_h = fabs(x.cp.log_volume_change * c.h[i] / c.dh_dt[i])
-            dt[kk] = fmin(fmin(dt_cfl, dt_h), scheme_timestep(x, i))
+            dt[kk] = fmin(fmin(dt_cfl, dt_h), compute_timestep(x, i))
     return out
 
 
-def convert_quantities(SchemeState state):
-    """Once, after the first density pass (spec: convert_quantities)."""
+def run_convert_quantities(SchemeState state):
+    """The scheme's convert_quantities of every particle, once, after the first density pass."""
     cdef Ctx* x = &state.x
     cdef int i
     with nogil:
         for i in prange(x.c.n, schedule="static"):
-            scheme_convert_quantities(x, i)
+            convert_quantities(x, i)
+
+
+# ------------------------------------------------------------------------------------------------
+# Energy access of effects (cooling, feedback, glass relaxation), in the specific internal energy u
+# whatever the scheme evolves
+
+cdef object checked_indices(SchemeState state, idx):
+    """idx as a C int array after checking that it holds particle indices."""
+    arr = np.ascontiguousarray(np.atleast_1d(idx), dtype=np.intc)
+    if arr.ndim != 1:
+        raise ValueError(f"particle indices must be one-dimensional, got shape {arr.shape}")
+    if arr.size and (arr.min() < 0 or arr.max() >= state.x.c.n):
+        raise IndexError(f"particle index out of range [0, {state.x.c.n}): "
+                         f"{arr[(arr < 0) | (arr >= state.x.c.n)][:5].tolist()}")
+    return arr
+
+
+cdef object checked_energies(object idx, values, str what):
+    """values broadcast to one finite float per index of idx."""
+    arr = np.empty(idx.shape[0])
+    arr[:] = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{what}: values must be finite, got {arr[~np.isfinite(arr)][:5].tolist()}")
+    return arr
+
+
+def run_energy_rate(SchemeState state, idx):
+    """du/dt of particles idx implied by the last force loop and the effects' rates [L^2/t^3]."""
+    cdef Ctx* x = &state.x
+    cdef int[::1] ii = checked_indices(state, idx)
+    out = np.empty(ii.shape[0])
+    cdef double[::1] o = out
+    cdef int k
+    with nogil:
+        for k in range(ii.shape[0]):
+            o[k] = energy_rate(x, ii[k])
+    return out
+
+
+def run_full_energy(SchemeState state, idx):
+    """u of particles idx at their last kick (not predicted) [L^2/t^2]."""
+    cdef Ctx* x = &state.x
+    cdef int[::1] ii = checked_indices(state, idx)
+    out = np.empty(ii.shape[0])
+    cdef double[::1] o = out
+    cdef int k
+    with nogil:
+        for k in range(ii.shape[0]):
+            o[k] = full_energy(x, ii[k])
+    return out
+
+
+def run_add_energy_rate(SchemeState state, idx, du_dt):
+    """Add an effect's du/dt [L^2/t^3] to particles idx, in the scheme's own variable."""
+    cdef Ctx* x = &state.x
+    arr = checked_indices(state, idx)
+    cdef int[::1] ii = arr
+    cdef double[::1] du = checked_energies(arr, du_dt, "add_energy_rate")
+    cdef int k
+    with nogil:
+        for k in range(ii.shape[0]):
+            add_energy_rate(x, ii[k], du[k])
+
+
+def run_feedback_reset(SchemeState state, idx, u_new):
+    """Inject energy: the scheme's feedback_reset of particles idx to the specific energies u_new
+    [L^2/t^2] (switches, pressure, signal velocity). Flagging them for time-step synchronisation is
+    the caller's job."""
+    cdef Ctx* x = &state.x
+    arr = checked_indices(state, idx)
+    u = checked_energies(arr, u_new, "feedback_reset")
+    if np.any(u < 0.0):
+        raise ValueError(f"feedback_reset: u_new must be >= 0, got {u[u < 0.0][:5].tolist()}")
+    cdef int[::1] ii = arr
+    cdef double[::1] uu = u
+    cdef int k
+    with nogil:
+        for k in range(ii.shape[0]):
+            feedback_reset(x, ii[k], uu[k])

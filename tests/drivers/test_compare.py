@@ -209,9 +209,9 @@ def test_code_version_covers_the_run_sources_only():
     names = {Path(p).relative_to(ROOT).as_posix() for p in compare.source_files("traditional", "sod_shock")}
     assert {"sphcore/simulation.py", "sphcore/neighbours.pyx", "sphcore/templates/loops.pxi",
             "sphcore/problems/__init__.py", "sphcore/problems/sod_shock.py",
-            "drivers/run.py", "schemes/traditional/hydro.pyx"} <= names
+            "drivers/run.py", "schemes/traditional/hydro.pxi"} <= names
     assert "sphcore/problems/sedov_blast.py" not in names
-    assert any(n.startswith("schemes/traditional/hydro.") and n.endswith(".so") for n in names)
+    assert any(n.startswith("schemes/traditional/_loops.") and n.endswith(".so") for n in names)
     assert not any(n.startswith("schemes/") and "/traditional/" not in n and n != "schemes/__init__.py"
                    for n in names)
     assert "drivers/compare.py" not in names

@@ -107,11 +107,6 @@ def periodic_distance(p, i):
     return np.sqrt((d ** 2).sum(axis=1))
 
 
-def compiled():
-    from schemes.anarchy_pe import hydro
-    return hydro
-
-
 # ------------------------------------------------------------------------------------------------
 # Descriptor and defaults (spec 3.5)
 
@@ -483,7 +478,7 @@ def test_feedback_reset(rest_lattice):
     p = rest_lattice.particles
     i = 5
     rhobar = p.rhobar[i]
-    compiled().feedback_reset(rest_lattice.hydro._state, i, 150.0)
+    rest_lattice.hydro.feedback_reset([i], 150.0)
     assert p.A[i] == p.A_full[i] == pytest.approx((GAMMA - 1) * 150.0 * rhobar ** (1 - GAMMA), rel=1e-15)
     assert p.rhobar[i] == rhobar
     assert p.u[i] == pytest.approx(150.0, rel=1e-14)
@@ -493,7 +488,7 @@ def test_feedback_reset(rest_lattice):
     assert p.vsig[i] >= 2.0 * p.c[i]
     assert p.alpha_V[i] == 2.0 and p.alpha_D[i] == 0.0
     with pytest.raises(IndexError):
-        compiled().feedback_reset(rest_lattice.hydro._state, p.n, 1.0)
+        rest_lattice.hydro.feedback_reset([p.n], 1.0)
 
 
 def test_no_neighbours_fallback(tmp_path):
@@ -600,7 +595,7 @@ def test_weighted_pressure_drift_weakness(tmp_path):
     i = 77
     P_old, Y_old, At_old, h_i = p.P.copy(), p.Y[i], p.At[i], p.h[i]
     u_new = 100.0 * p.u[i]
-    compiled().feedback_reset(sim.hydro._state, i, u_new)
+    sim.hydro.feedback_reset([i], u_new)
     At_new = p.At[i]
     sim.hydro.drift(1e-4)
     assert p.P[i] == pytest.approx(100.0 * P_old[i], rel=1e-12)

@@ -310,17 +310,16 @@ def test_conduction_alone(tmp_path):
 
 def test_feedback_reset(rest_lattice):
     """feedback_reset sets u_full = u = u_new, P, c from it, vsig >= 2c, alpha_V = 2, alpha_D = 0."""
-    from schemes.sphenix import hydro as compiled
     p = rest_lattice.particles
     i = 5
-    compiled.feedback_reset(rest_lattice.hydro._state, i, 150.0)
+    rest_lattice.hydro.feedback_reset([i], 150.0)
     assert p.u[i] == p.u_full[i] == 150.0
     assert p.P[i] == pytest.approx((GAMMA - 1) * p.rho[i] * 150.0, rel=1e-15)
     assert p.c[i] == pytest.approx(np.sqrt(GAMMA * p.P[i] / p.rho[i]), rel=1e-15)
     assert p.vsig[i] >= 2.0 * p.c[i]
     assert p.alpha_V[i] == 2.0 and p.alpha_D[i] == 0.0
     with pytest.raises(IndexError):
-        compiled.feedback_reset(rest_lattice.hydro._state, p.n, 1.0)
+        rest_lattice.hydro.feedback_reset([p.n], 1.0)
 
 
 def test_feedback_alpha_above_max_warns(tmp_path):

@@ -69,12 +69,17 @@ def problem_lookup(name):
         raise UnknownName(f"unknown generator {name!r} (known: {', '.join(PROBLEMS)})") from None
 
 
+#: The SPH keys of every fake scheme (what sphcore.scenes.load gives from the registry).
+SCHEME_KEYS = {p.name for s in SCHEMES.values() for p in s.parameters}
+
+
 def load(path, overrides=(), scheme=None):
-    """load_scene with the fake registries, turning ConfigWarnings off."""
+    """load_scene with the fake registries (default scheme "traditional"), turning ConfigWarnings off."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConfigWarning)
-        return load_scene(path, overrides, scheme,
-                          scheme_lookup=scheme_lookup, problem_lookup=problem_lookup)
+        return load_scene(path, overrides, scheme, scheme_lookup=scheme_lookup,
+                          problem_lookup=problem_lookup, default_scheme="traditional",
+                          scheme_keys=SCHEME_KEYS)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,8 +1,9 @@
 """A hydro scheme from a separate package plugs in with no edit to sphcore/, schemes/ or drivers/.
 
-``tests/toy_scheme/`` is a complete plugin: a setuptools/Cython project whose ``toy_sph/hydro.pyx``
-instantiates ``sphcore/templates/loops.pxi`` with its own hooks (pressure-only SPH: the core's
-density sums and h iteration, its own force pair, no viscosity) and registers ``toy`` in the
+``tests/toy_scheme/`` is a complete plugin: a setuptools/Cython project whose ``toy_sph/hydro.pxi``
+holds its hooks (pressure-only SPH: the core's density sums and h iteration, its own force pair, no
+viscosity), whose setup.py has sphcore.plugin_build generate the module that instantiates the core's
+loops with them, and which registers ``toy`` in the
 ``sphpkg.schemes`` entry-point group. It is built against the installed sphcore (the ``.pxd`` and
 ``.pxi`` files are found below sphcore's parent folder), so it is pip-installed without build
 isolation: everything it needs (setuptools, Cython, numpy, sphcore) is already installed, and the
@@ -21,10 +22,11 @@ import numpy as np
 import pytest
 
 import sphcore
+from schemes import SCHEMES
 from sphcore.config import ConfigWarning, load_scene
 from sphcore.problems import get_problem, sod_shock
 from sphcore.run_files import compute_statistics
-from sphcore.scheme import Scheme, _builtin_schemes, get_scheme, registry
+from sphcore.scheme import Scheme, get_scheme, registry
 from sphcore.simulation import Simulation
 from sphcore.snapshot import read_snapshot
 
@@ -83,19 +85,20 @@ def plugin(tmp_path_factory):
 
 def test_toy_package_layout():
     """The plugin is a standalone project: pyproject with a Cython build requirement and the entry
-    point, setup.py taking the include path from the installed sphcore, and a hydro.pyx that
-    includes the core's loop template."""
+    point, setup.py taking the include path from the installed sphcore and generating the loop
+    module from the declaration, and the hooks in hydro.pxi."""
     pyproject = (TOY_DIR / "pyproject.toml").read_text()
     assert 'requires = ["setuptools>=61", "cython>=3", "numpy"]' in pyproject
     assert '[project.entry-points."sphpkg.schemes"]' in pyproject and 'toy = "toy_sph:SCHEME"' in pyproject
     setup = (TOY_DIR / "setup.py").read_text()
     assert "os.path.dirname(os.path.dirname(os.path.abspath(sphcore.__file__)))" in setup
     assert "include_path=[CORE_PARENT]" in setup and "numpy.get_include()" in setup
-    assert 'include "sphcore/templates/loops.pxi"' in (TOY_DIR / "toy_sph" / "hydro.pyx").read_text()
+    assert "write_module(" in setup
+    assert "cdef inline void force_pair(" in (TOY_DIR / "toy_sph" / "hydro.pxi").read_text()
     # the core ships what a plugin compiles against
     core = Path(sphcore.__file__).parent
     for name in ("templates/loops.pxi", "templates/context.pxi", "core_fields.pxd", "kernels.pxd",
-                 "neighbours.pxd", "sph_common.pxd"):
+                 "neighbours.pxd", "hydro_blocks.pxd", "plugin_build.py"):
         assert (core / name).is_file(), name
 
 
@@ -105,8 +108,8 @@ def test_registry_lists_the_plugin(plugin):
     schemes = registry()
     assert "toy" in schemes and "traditional" in schemes
     toy = schemes["toy"]
-    assert isinstance(toy, Scheme) and toy.module == "toy_sph.hydro" and toy.loops == ("density", "force")
-    assert "toy" not in _builtin_schemes()
+    assert isinstance(toy, Scheme) and toy.module == "toy_sph._loops" and toy.loops == ("density", "force")
+    assert "toy" not in {s.name for s in SCHEMES}
     compiled = Path(toy.compiled().__file__).resolve()
     assert compiled.suffix in (".so", ".pyd")
     for folder in ("sphcore", "schemes", "drivers"):
@@ -150,6 +153,43 @@ def test_sod_runs_with_the_plugin(plugin, tmp_path):
     assert abs(st["E_kin"] + st["E_int"] - E0) / E0 < 1e-3
     err = sod_shock.error_metrics(dict(x=p.x, v=p.v, rho=p.rho, P=p.P, u=p.u, h=p.h), summary["time"], dim=1)
     assert err["L1_rho"] < 0.04 and err["L1_v"] < 0.1, err
+
+
+def run_exchange_sod(tmp_path, threads):
+    """The 1D Sod (resolution 200, t = 0.05) with the toy-exchange scheme on `threads` threads:
+    (momentum at the start, at the end, sum m |v|, the particle set)."""
+    from sphcore.openmp import max_threads, set_num_threads
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConfigWarning)
+        scene = load_scene(SCENE_1D, ["InitialConditions:resolution=200", "TimeIntegration:time_end=0.05"],
+                           scheme="toy-exchange", scheme_lookup=get_scheme, problem_lookup=get_problem)
+    before = max_threads()
+    set_num_threads(threads)
+    try:
+        sim = Simulation(scene, tmp_path / f"t{threads}", overwrite=True, progress=False)
+        p = sim.particles
+        momentum = lambda: (p.m[:, None] * p.v_full + p.dp).sum(axis=0)
+        start = momentum()
+        sim.run()
+        return start, momentum(), float(np.sum(p.m * np.linalg.norm(p.v_full, axis=1))), p
+    finally:
+        set_num_threads(before)
+
+
+def test_exchange_loop_conserves_momentum_with_individual_steps(plugin, tmp_path):
+    """The pair-exchange loop (toy-exchange plugin, registered by the same package): every pair's
+    two momentum increments are equal and opposite to the bit and the inactive partner receives
+    its own, so with individual time-steps (the Sod tube uses three bins) the total momentum,
+    kicked plus pending, stays zero to round-off (measured 2.8e-15 of sum m |v|; asserted 1e-13),
+    and 1 and 2 threads give the same bits."""
+    start, end, scale, p = run_exchange_sod(tmp_path, 1)
+    assert len(np.unique(p.time_bin)) > 1
+    assert np.all(np.abs(start) == 0.0)
+    assert np.all(np.abs(end) < 1e-13 * scale), (end, scale)
+    _, _, _, p2 = run_exchange_sod(tmp_path, 2)
+    for name in ("x", "v_full", "dp", "rho", "h"):
+        assert np.array_equal(p[name], p2[name]), name
 
 
 def test_uninstall_removes_the_scheme(plugin):

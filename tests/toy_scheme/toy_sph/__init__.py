@@ -1,14 +1,14 @@
 """Toy scheme: pressure-only density-energy SPH (no artificial viscosity, no grad-h terms).
 
-Registered with sphpkg through the ``sphpkg.schemes`` entry point ``toy``; the compiled module
-``toy_sph.hydro`` instantiates the core's loop templates with the hooks of this scheme.
+Registered with sphpkg through the ``sphpkg.schemes`` entry point ``toy``; its hooks are in
+``hydro.pxi``, and the build generates the module that instantiates the core's loops with them.
 """
 from sphcore.fields import FieldSpec, SPECIFIC_ENERGY, SPECIFIC_ENERGY_RATE
 from sphcore.scheme import Scheme
 
 SCHEME = Scheme(
     name="toy",
-    module="toy_sph.hydro",
+    package=__name__,
     description="toy plugin: pressure-only SPH, no viscosity (tests/toy_scheme)",
     loops=("density", "force"),
     parameters=(),
