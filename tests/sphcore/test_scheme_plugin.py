@@ -4,14 +4,10 @@
 instantiates ``sphcore/templates/loops.pxi`` with its own hooks (pressure-only SPH: the core's
 density sums and h iteration, its own force pair, no viscosity) and registers ``toy`` in the
 ``sphpkg.schemes`` entry-point group. It is built against the installed sphcore (the ``.pxd`` and
-``.pxi`` files are found below sphcore's parent folder), so it is pip-installed without build
-isolation: everything it needs (setuptools, Cython, numpy, sphcore) is already installed, and the
-test needs no network. The plugin is uninstalled at the end.
+``.pxi`` files are found below sphcore's parent folder); the ``plugin`` fixture (tests/conftest.py)
+pip-installs it without build isolation and uninstalls it at the end.
 """
-import importlib
-import importlib.util
 import os
-import shutil
 import subprocess
 import sys
 import warnings
@@ -31,54 +27,6 @@ from sphcore.snapshot import read_snapshot
 TOY_DIR = Path(__file__).resolve().parents[1] / "toy_scheme"
 REPO = Path(__file__).resolve().parents[2]
 SCENE_1D = REPO / "configs" / "sod_shock_1d.yml"
-DIST = "toy-sph"
-
-
-def pip(*args, timeout=600):
-    return subprocess.run([sys.executable, "-m", "pip", *args], capture_output=True, text=True,
-                          timeout=timeout)
-
-
-class Plugin:
-    """The installed toy plugin (uninstall() is idempotent)."""
-
-    def __init__(self):
-        self.installed = False
-
-    def install(self, src: Path):
-        if pip("--version").returncode != 0:
-            pytest.skip(f"pip is not available for {sys.executable}: cannot install the toy plugin")
-        missing = [m for m in ("setuptools", "Cython", "numpy") if importlib.util.find_spec(m) is None]
-        if missing:
-            # the plugin compiles against the *installed* sphcore, so it cannot be built in an isolated
-            # build environment (which would not have sphcore): its build deps must be installed here
-            pytest.skip(f"{', '.join(missing)} not installed in this environment; the toy plugin is built "
-                        "without build isolation against the installed sphcore (pip install cython setuptools)")
-        # offline: every build requirement is already in this environment
-        res = pip("install", "--no-build-isolation", "--no-deps", "-q", str(src))
-        assert res.returncode == 0, f"pip install of the toy plugin failed:\n{res.stdout}\n{res.stderr}"
-        self.installed = True
-        importlib.invalidate_caches()
-
-    def uninstall(self):
-        if self.installed:
-            res = pip("uninstall", "-y", "-q", DIST)
-            assert res.returncode == 0, f"pip uninstall failed:\n{res.stdout}\n{res.stderr}"
-            self.installed = False
-            importlib.invalidate_caches()
-
-
-@pytest.fixture(scope="module")
-def plugin(tmp_path_factory):
-    # build from a copy: pip/setuptools/Cython write build/, *.egg-info and hydro.c beside the sources
-    src = tmp_path_factory.mktemp("toy") / "toy_scheme"
-    shutil.copytree(TOY_DIR, src, ignore=shutil.ignore_patterns("build", "*.egg-info", "*.c", "*.so"))
-    p = Plugin()
-    try:
-        p.install(src)
-        yield p
-    finally:
-        p.uninstall()
 
 
 def test_toy_package_layout():
