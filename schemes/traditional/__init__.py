@@ -8,6 +8,8 @@ SCHEME = Scheme(
     module="schemes.traditional.hydro",
     description="density-energy SPH with fixed viscosity and a Balsara switch (SWIFT Minimal)",
     loops=("density", "force"),
+    energy_tolerance=3e-5,  # measured 1.7e-5 (Sod of tests/schemes/test_contract.py)
+    feedback_sets=(),
     parameters=(
         ParamSpec("viscosity_alpha", float, 0.8, doc="fixed artificial viscosity alpha", minimum=0.0),
     ),

@@ -11,6 +11,8 @@ SCHEME = Scheme(
     module="toy_sph.hydro",
     description="toy plugin: pressure-only SPH, no viscosity (tests/toy_scheme)",
     loops=("density", "force"),
+    energy_tolerance=6e-5,  # measured 3.1e-5 (Sod of tests/schemes/test_contract.py)
+    feedback_sets=(),
     parameters=(),
     fields=(
         FieldSpec("u_full", units=SPECIFIC_ENERGY, description="Internal energy at the last kick"),
