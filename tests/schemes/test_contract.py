@@ -29,7 +29,7 @@ from sphcore.simulation import Simulation
 from sphcore.snapshot import read_snapshot
 from sphcore.timeline import MAX_NR_TIMESTEPS
 from test_sphenix import GLOBAL_STEPS, _in_repo, lattice_ics, make_sim, scene_for  # noqa: F401 (fixture)
-from test_traditional import one_thread  # noqa: F401 (fixture: one OpenMP thread but where a test says)
+from test_traditional import one_thread  # noqa: F401 (fixture: one OpenMP thread unless a test sets another count)
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
