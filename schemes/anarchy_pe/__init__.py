@@ -26,9 +26,10 @@ SCHEME = Scheme(
     package=__name__,
     description="pressure-entropy SPH with ANARCHY viscosity and conduction switches (EAGLE-like)",
     loops=("density", "gradient", "force"),
-    feedback_sets=(("alpha_V", 2.0), ("alpha_D", 0.0)),
     thermodynamic_variable="A",
     extra_init_density=True,
+    energy_tolerance=2e-4,  # measured 1.1e-4 (Sod of tests/schemes/test_contract.py)
+    feedback_sets=(("alpha_V", 2.0), ("alpha_D", 0.0)),
     parameters=(
         ParamSpec("viscosity_alpha", float, 0.1, doc="initial artificial viscosity alpha_V",
                   minimum=0.0, c_name="alpha_V_init"),

@@ -31,6 +31,7 @@ SCHEME = Scheme(
     package=__name__,
     description="density-energy SPH with viscosity and conduction switches (SWIFT SPHENIX)",
     loops=("density", "gradient", "force"),
+    energy_tolerance=3e-5,  # measured 1.6e-5 (Sod of tests/schemes/test_contract.py)
     feedback_sets=(("alpha_V", ALPHA_V_FEEDBACK_RESET), ("alpha_D", 0.0)),
     check_parameters=check_parameters,
     parameters=(
