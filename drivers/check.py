@@ -995,19 +995,11 @@ def _split(text):
 
 
 def check_command(args) -> int:
+    """`sph check` (the scheme and case names are checked by the command line's options)."""
     from sphcore.scheme import registry
 
-    known = registry()
-    schemes = _split(args.schemes) or sorted(known)
-    unknown = [s for s in schemes if s not in known]
-    if unknown:
-        print(f"sph: error: unknown scheme(s) {unknown}; registered: {sorted(known)}", file=sys.stderr)
-        return 2
+    schemes = _split(args.schemes) or sorted(registry())
     names = _split(args.cases) or list(cases())
-    bad = [c for c in names if c not in cases()]
-    if bad:
-        print(f"sph: error: unknown case(s) {bad}; cases: {list(cases())}", file=sys.stderr)
-        return 2
     size = "quick" if args.quick else "full"
     output_dir = Path(args.output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)

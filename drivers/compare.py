@@ -1149,8 +1149,6 @@ def compare_command(args) -> int:
         resolutions = [ic["resolution"]]
     else:
         raise CompareError("--resolutions: the scene has no InitialConditions:resolution to default to")
-    if args.threads is not None and args.threads < 1:
-        raise CompareError(f"--threads {args.threads}: give at least 1")
     dim = int(ic.get("dimension", 3))
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)

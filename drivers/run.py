@@ -35,12 +35,26 @@ def set_threads(n):
     return max_threads() if has_openmp() else 1
 
 
-def mpi_world_size() -> int:
-    """Number of processes of the MPI launch this process belongs to (1 outside mpiexec)."""
-    for var in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE"):
+def _launch_value(names, default: int) -> int:
+    for var in names:
         if os.environ.get(var, "").isdigit():
             return int(os.environ[var])
-    return 1
+    return default
+
+
+def mpi_world_size() -> int:
+    """Number of processes of the MPI launch this process belongs to (1 outside mpiexec)."""
+    return _launch_value(("PMI_SIZE", "OMPI_COMM_WORLD_SIZE"), 1)
+
+
+def mpi_world_rank() -> int:
+    """This process's rank in its MPI launch (0 outside mpiexec), known before MPI starts."""
+    return _launch_value(("PMI_RANK", "OMPI_COMM_WORLD_RANK"), 0)
+
+
+def output_dir(args) -> Path:
+    """The folder of a `run` command line's outputs."""
+    return Path(args.output_dir) if args.output_dir else Path("output") / Path(args.scene).stem
 
 
 def run_command(args) -> int:
@@ -58,38 +72,43 @@ def _run_mpi(args) -> int:
     rank's message (MPI_Abort); errors every rank meets alike are printed once, by rank 0."""
     from mpi4py import MPI
 
+    from drivers.internal_errors import TRACEBACK_FILE, report
     from drivers.mpi_domain import MPIDomain
     from sphcore.errors import USER_ERRORS
 
     comm = MPI.COMM_WORLD
     try:
-        if not args.halo_margin >= 1.0:
-            if comm.rank == 0:
-                print(f"sph: error: --halo-margin must be at least 1, got {args.halo_margin}", file=sys.stderr)
-            return 2
         return _run(args, MPIDomain(comm, check_ids=args.check_ids, halo_margin=args.halo_margin))
     except BaseException as exc:       # noqa: B902 -- every failure must stop every rank
         if comm.rank != 0:
             time.sleep(1.0)            # an error all ranks share is reported by rank 0 alone
-        if isinstance(exc, KeyboardInterrupt):
-            message, code = "interrupted", 130
+        where = f" on rank {comm.rank} of {comm.size}"
+        if isinstance(exc, USER_ERRORS):
+            code = 2
+            print(f"sph: error{where}: {exc}", file=sys.stderr, flush=True)
+        elif isinstance(exc, Exception):
+            name = Path(TRACEBACK_FILE).stem + f"_rank{comm.rank}.txt"
+            code = report(exc, output_dir(args), where, name)
         else:
-            message = f"{exc}" if isinstance(exc, USER_ERRORS) else f"{type(exc).__name__}: {exc}"
-            code = 2 if isinstance(exc, USER_ERRORS) else 1
-        print(f"sph: error on rank {comm.rank} of {comm.size}: {message}", file=sys.stderr, flush=True)
+            code = 130 if isinstance(exc, KeyboardInterrupt) else 1
+            print(f"sph: error{where}: {'interrupted' if code == 130 else type(exc).__name__}",
+                  file=sys.stderr, flush=True)
         time.sleep(0.5)                # let mpiexec forward the message before the abort kills its pipes
         comm.Abort(code)
         return code
 
 
 def _run(args, domain=None) -> int:
+    from drivers.internal_errors import step
     from sphcore.simulation import Simulation
 
-    scene = load(args)
+    with step("reading the scene"):
+        scene = load(args)
     threads = set_threads(args.threads)
-    out = Path(args.output_dir) if args.output_dir else Path("output") / Path(args.scene).stem
+    out = output_dir(args)
     root = domain is None or domain.is_root
-    sim = Simulation(scene, out, overwrite=args.overwrite, progress=not args.no_progress, domain=domain)
+    with step("setting up the run (initial conditions, particles, scheme)"):
+        sim = Simulation(scene, out, overwrite=args.overwrite, progress=not args.no_progress, domain=domain)
     sim.time_limit_hours = args.time_limit or 0.0
     if args.check:
         from sphcore.invariants import InvariantChecker
@@ -104,9 +123,11 @@ def _run(args, domain=None) -> int:
     simulated = ["hydrodynamics"] + [e.description for e in sim.effects]
     skipped = [cls.description for name, cls in effect_classes().items() if name not in scene.sections]
     say(f"sph: simulating {', '.join(simulated)}; not simulating {', '.join(skipped + ['self-gravity'])}")
-    summary = sim.run(max_steps=args.max_steps, resume=args.restart)
+    with step(lambda: f"running the scene, at time-step {sim.step} (t = {sim.t_drifted:.6g})"):
+        summary = sim.run(max_steps=args.max_steps, resume=args.restart)
     if args.summary_json and root:
-        _write_json(Path(args.summary_json), summary)
+        with step("writing the summary JSON"):
+            _write_json(Path(args.summary_json), summary)
     t = summary["timers"]
     say(f"sph: done: t = {summary['time']:.6g} in {summary['steps']} steps, {summary['updates']} particle-updates, "
         f"{summary['wall_time']:.2f} s wall ({summary['updates_per_second']:.3g} updates/s; "

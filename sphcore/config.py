@@ -37,8 +37,10 @@ __all__ = [
     "Scene",
     "Section",
     "SECTIONS",
+    "check_value",
     "load_scene",
     "parse_override",
+    "show_value",
 ]
 
 
@@ -68,11 +70,32 @@ _KINDS = {
 }
 _BOOL_WORDS = {"0": False, "1": True, "false": False, "true": True}
 
+#: Longest name of one file or folder (bytes) and whole path that Linux file systems accept.
+NAME_MAX, PATH_MAX = 255, 4096
+#: Longest base name of the files a run writes (bytes): room for the endings the package adds
+#: ("_0000.hdf5", ".txt") and for the temporary name a file is written under before its rename.
+BASE_NAME_MAX = 200
+_PATH_KINDS = {
+    "path": f"a string naming a path (not empty, no NUL, at most {PATH_MAX} bytes, names of at "
+            f"most {NAME_MAX})",
+    "name": f"a string naming a file (not empty, no '/' or NUL, at most {BASE_NAME_MAX} bytes)",
+}
+
+
+def _is_file_name(value: str, kind: str) -> bool:
+    """True if ``value`` can name a file or folder (``kind`` "path") or one file ("name")."""
+    encoded = value.encode("utf-8", "surrogateescape")
+    if not value.strip() or b"\0" in encoded:
+        return False
+    if kind == "name":
+        return b"/" not in encoded and len(encoded) <= BASE_NAME_MAX
+    return len(encoded) <= PATH_MAX and max(map(len, encoded.split(b"/"))) <= NAME_MAX
+
 _repr = reprlib.Repr()
 _repr.maxstring = _repr.maxother = 60
 
 
-def _show(value: Any) -> str:
+def show_value(value: Any) -> str:
     """Short one-line repr of a value for error messages."""
     return _repr.repr(value)
 
@@ -121,7 +144,8 @@ class ParamSpec:
 
     ``type`` is one of ``float``, ``int``, ``bool`` or ``str``. ``minimum``/``maximum`` bound
     numbers (inclusive unless ``exclusive_minimum``/``exclusive_maximum``), ``choices`` lists the
-    allowed values. A default of ``None`` means "optional, no value".
+    allowed values, ``path`` makes a string a file or folder path ("path") or the base name of
+    files the run writes ("name"). A default of ``None`` means "optional, no value".
     """
 
     name: str
@@ -133,6 +157,7 @@ class ParamSpec:
     maximum: float | None = None
     exclusive_minimum: bool = False
     exclusive_maximum: bool = False
+    path: str | None = None
 
     def __post_init__(self):
         if self.type not in _KINDS:
@@ -156,6 +181,8 @@ class ParamSpec:
         """What is allowed, in words: 'a finite number > 0', "one of 'a', 'b'"."""
         if self.choices is not None:
             return "one of " + ", ".join(map(repr, self.choices))
+        if self.path is not None:
+            return _PATH_KINDS[self.path]
         bounds = []
         if self.minimum is not None:
             bounds.append(f"{'>' if self.exclusive_minimum else '>='} {self.minimum:g}")
@@ -173,6 +200,8 @@ class ParamSpec:
             elif self.type is str:
                 if not isinstance(value, str):
                     raise ValueError("not a string")
+                if self.path is not None and not _is_file_name(value, self.path):
+                    raise ValueError("not a file name")
             else:
                 value = _to_number(value, self.type)
         except (ValueError, OverflowError):
@@ -208,7 +237,7 @@ def _as_param_spec(obj: Any, dim: int | None = None) -> ParamSpec:
         choices=getattr(obj, "choices", None), minimum=getattr(obj, "minimum", None),
         maximum=getattr(obj, "maximum", None),
         exclusive_minimum=getattr(obj, "exclusive_minimum", False),
-        exclusive_maximum=getattr(obj, "exclusive_maximum", False))
+        exclusive_maximum=getattr(obj, "exclusive_maximum", False), path=getattr(obj, "path", None))
 
 
 @dataclass(frozen=True)
@@ -259,7 +288,7 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
                   "keep neighbours within 2 time-bins and wake up inactive ones (SWIFT --limiter)"),
     ), ignored=frozenset({"max_dt_RMS_factor"})),
     Section("Snapshots", (
-        ParamSpec("basename", str, REQUIRED, "common part of the snapshot file names"),
+        ParamSpec("basename", str, REQUIRED, "common part of the snapshot file names", path="name"),
         ParamSpec("time_first", float, 0.0, "time of the first snapshot (internal units)"),
         _positive("delta_time", "time between snapshots (internal units)"),
     ), ignored=frozenset(
@@ -270,8 +299,8 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
     Section("Statistics", (
         _positive("delta_time", "time between statistics lines (internal units)"),
         ParamSpec("time_first", float, 0.0, "time of the first statistics line"),
-        ParamSpec("energy_file_name", str, "statistics", "conserved quantities file (no .txt)"),
-        ParamSpec("timestep_file_name", str, "timesteps", "per-step timing file (no .txt)"),
+        ParamSpec("energy_file_name", str, "statistics", "conserved quantities file (no .txt)", path="name"),
+        ParamSpec("timestep_file_name", str, "timesteps", "per-step timing file (no .txt)", path="name"),
     ), ignored=frozenset({"scale_factor_first", "output_list_on", "output_list"})),
     Section("SPH", (
         _positive("resolution_eta", "target h in units of the mean inter-particle separation"),
@@ -309,8 +338,9 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
         ParamSpec("enable", bool, True, "write restart files"),
         ParamSpec("save", bool, True, "keep the previous restart file as a copy"),
         ParamSpec("onexit", bool, False, "also write a restart file when the run ends"),
-        ParamSpec("subdir", str, "restart", "folder of the restart files, inside the output folder"),
-        ParamSpec("basename", str, "swift", "common part of the restart file names"),
+        ParamSpec("subdir", str, "restart", "folder of the restart files, inside the output folder",
+                  path="path"),
+        ParamSpec("basename", str, "swift", "common part of the restart file names", path="name"),
         _positive("delta_hours", "wall-clock hours between restart files", 5.0),
         ParamSpec("delta_steps", int, 0, "also write one every this many steps (0: off)", minimum=0),
         ParamSpec("max_run_time", float, 0.0, "stop with a restart file after this many wall-clock hours "
@@ -319,7 +349,7 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
 )}
 """Built-in schema of the sections this package uses, before the scheme and generator keys."""
 
-_FILE_NAME = ParamSpec("file_name", str, REQUIRED, "SWIFT/GADGET-style HDF5 initial conditions")
+_FILE_NAME = ParamSpec("file_name", str, REQUIRED, "SWIFT/GADGET-style HDF5 initial conditions", path="path")
 _GENERATOR = ParamSpec("generator", str, REQUIRED, "built-in problem generator")
 
 SWIFT_UNSIMULATED_SECTIONS = frozenset({
@@ -369,12 +399,12 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     cut = min((i for i in (rest.find("="), rest.find(":")) if i >= 0), default=-1)
     key, value_text = rest[:cut].strip(), rest[cut + 1:]
     if not sep or cut < 0 or not section.strip() or not key:
-        raise ConfigError(f"override {_show(text)}: expected Section:key=value "
+        raise ConfigError(f"override {show_value(text)}: expected Section:key=value "
                           "(or Section:key:value)")
     try:
         value = yaml.safe_load(value_text) if value_text.strip() else None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"override {_show(text)}: value is not valid YAML: "
+        raise ConfigError(f"override {show_value(text)}: value is not valid YAML: "
                           f"{' '.join(str(exc).split())}") from None
     return section.strip(), key, value
 
@@ -391,7 +421,7 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> dict:
         key = loader.construct_object(key_node, deep=True)
         if key in seen:
             raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {_show(key)}", key_node.start_mark)
+                None, None, f"duplicate key {show_value(key)}", key_node.start_mark)
         seen.append(key)
     return loader.construct_mapping(node, deep=True)
 
@@ -473,7 +503,7 @@ def _apply_overrides(raw: dict, overrides: Iterable[str], sources: _Sources) -> 
     """Set each ``Section:key=value`` override in the raw scene, remembering where it came from."""
     for text in overrides:
         section, key, value = parse_override(text)
-        where = f"override {_show(text)}"
+        where = f"override {show_value(text)}"
         if raw.get(section) is None:
             if section not in raw:
                 sources.overrides[(section, None)] = where
@@ -496,7 +526,7 @@ def _check_section_names(raw: dict, sources: _Sources, messages: list[str],
             continue
         hint = _did_you_mean(name, [*known, *SWIFT_UNSIMULATED_SECTIONS], known,
                              "sections used here")
-        raise ConfigError(f"{sources(name)}: unknown section {_show(name)} {hint}")
+        raise ConfigError(f"{sources(name)}: unknown section {show_value(name)} {hint}")
 
 
 def _section_values(raw: dict, name: str, sources: _Sources) -> dict:
@@ -505,18 +535,22 @@ def _section_values(raw: dict, name: str, sources: _Sources) -> dict:
     if values is None:
         return {}
     if not isinstance(values, dict):
-        raise ConfigError(f"{sources(name)}: {name} = {_show(values)}: expected a mapping "
+        raise ConfigError(f"{sources(name)}: {name} = {show_value(values)}: expected a mapping "
                           "of key: value")
     return values
 
 
-def _coerce(spec: ParamSpec, section: str, value: Any, sources: _Sources) -> Any:
-    """``spec.coerce(value)`` with a ConfigError naming where the value came from."""
+def check_value(spec: ParamSpec, value: Any, label: str) -> Any:
+    """``spec.coerce(value)``, or a ConfigError ``"<label> = <value>: expected <allowed>"``."""
     try:
         return spec.coerce(value)
     except ValueError as exc:
-        raise ConfigError(f"{sources(section, spec.name)}: {section}:{spec.name} = "
-                          f"{_show(value)}: expected {exc}") from None
+        raise ConfigError(f"{label} = {show_value(value)}: expected {exc}") from None
+
+
+def _coerce(spec: ParamSpec, section: str, value: Any, sources: _Sources) -> Any:
+    """:func:`check_value` naming where the value came from and its ``Section:key``."""
+    return check_value(spec, value, f"{sources(section, spec.name)}: {section}:{spec.name}")
 
 
 def _validate(schema: Section, values: dict, sources: _Sources, messages: list[str]) -> dict:
@@ -524,11 +558,11 @@ def _validate(schema: Section, values: dict, sources: _Sources, messages: list[s
     specs = {p.name: p for p in schema.params}
     for key, value in values.items():
         if key in schema.ignored:
-            messages.append(f"{sources(schema.name, key)}: {schema.name}:{key} = {_show(value)}: "
+            messages.append(f"{sources(schema.name, key)}: {schema.name}:{key} = {show_value(value)}: "
                             "SWIFT parameter not implemented here; ignored")
         elif key not in specs:
             raise ConfigError(f"{sources(schema.name, key)}: {schema.name}: unknown key "
-                              f"{_show(key)} {_did_you_mean(key, specs, specs, 'allowed keys')}")
+                              f"{show_value(key)} {_did_you_mean(key, specs, specs, 'allowed keys')}")
     result = {}
     for spec in schema.params:
         if spec.name in values:
@@ -614,6 +648,21 @@ def _check_sph(v: dict) -> str | None:
 
 _CHECKS = {"TimeIntegration": _check_time_integration, "SPH": _check_sph}
 
+#: Most snapshots, or statistics lines, that a scene's delta_time may ask for (their times are
+#: listed when the run starts).
+MAX_OUTPUTS = 10 ** 6
+
+
+def _check_output_count(sections: dict, name: str) -> str | None:
+    """Snapshots and statistics lines from time_first every delta_time up to time_end: at most
+    MAX_OUTPUTS of them."""
+    v, t_end = sections[name], sections["TimeIntegration"]["time_end"]
+    count = (t_end - v["time_first"]) / v["delta_time"]
+    if count > MAX_OUTPUTS:
+        return (f"delta_time = {v['delta_time']:g} asks for {count:.3g} outputs from time_first = "
+                f"{v['time_first']:g} to time_end = {t_end:g}; at most {MAX_OUTPUTS} are allowed")
+    return None
+
 
 def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: str | None = None,
                *, scheme_lookup: Callable[[str], Any], problem_lookup: Callable[[str], Any],
@@ -653,6 +702,10 @@ def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: s
     for name, schema in schemas.items():
         sections[name] = _validate(schema, _section_values(raw, name, sources), sources, messages)
         problem = _CHECKS[name](sections[name]) if name in _CHECKS else None
+        if problem:
+            raise ConfigError(f"{sources.section(name)}: {name}: {problem}")
+    for name in ("Snapshots", "Statistics"):
+        problem = _check_output_count(sections, name)
         if problem:
             raise ConfigError(f"{sources.section(name)}: {name}: {problem}")
     sections["Scheme"]["name"] = scheme_name

@@ -9,5 +9,6 @@ from .scheme import UnknownSchemeError
 from .simulation import RunError
 
 USER_ERRORS = (ConfigError, InitialConditionsError, KernelError, ProblemParameterError,
-               UnknownProblemError, UnknownSchemeError, RunError, RestartError, InvariantViolation, FileExistsError, FileNotFoundError,
-               FloatingPointError)
+               UnknownProblemError, UnknownSchemeError, RunError, RestartError, InvariantViolation,
+               FileExistsError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
+               PermissionError, FloatingPointError)

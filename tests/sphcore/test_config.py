@@ -373,7 +373,8 @@ BAD_PATCH = [  # (id, patch of GOOD, expected message after the path)
     ("wrong-type-bool", {"InitialConditions:periodic": 2},
      r": InitialConditions:periodic = 2: expected a boolean \(0, 1, true or false\)$"),
     ("wrong-type-string", {"Snapshots:basename": 12},
-     r": Snapshots:basename = 12: expected a string$"),
+     r": Snapshots:basename = 12: expected a string naming a file \(not empty, no '/' or NUL, "
+     r"at most 200 bytes\)$"),
     ("wrong-type-int", {"SPH:max_ghost_iterations": 30.5},
      r": SPH:max_ghost_iterations = 30.5: expected an integer > 10$"),
     ("null-value", {"SPH:CFL_condition": None}, r": SPH:CFL_condition = None: expected"),
