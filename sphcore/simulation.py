@@ -21,6 +21,7 @@ from .domain import SerialDomain
 from .effects import effect_classes
 from .ic_file import read_ic_file, share
 from .kernels import KernelFunction
+from .memory import check_memory, scene_memory
 from .particles import ParticleSet
 from .restart import read_restart, restart_paths, write_restart
 from .run_errors import RunError
@@ -44,8 +45,8 @@ def load_initial_conditions(scene, units: UnitSystem, domain=None):
     sph = scene.sections["SPH"]
     if ic.get("generator"):
         module = problems.get_problem(ic["generator"])
-        params = {p.name: ic[p.name] for p in module.PARAMETERS if p.name in ic}
-        ics = module.generate(ic["dimension"], gamma=sph["adiabatic_index"], eta=sph["resolution_eta"], **params)
+        ics = module.generate(ic["dimension"], gamma=sph["adiabatic_index"], eta=sph["resolution_eta"],
+                              **problems.scene_options(module, ic))
         if domain.size > 1:
             mine = share(ics.n, domain.part())
             for name in ("x", "v", "m", "u", "h", "ids"):
@@ -59,6 +60,22 @@ def load_initial_conditions(scene, units: UnitSystem, domain=None):
                            smoothing_length_scaling=ic["smoothing_length_scaling"], part=domain.part())
     domain.validate(ics)
     return ics
+
+
+def _check_memory(scene, domain) -> None:
+    """Refuse a run that will not fit in this machine's memory, before its particles exist."""
+    from .openmp import has_openmp, max_threads
+
+    found = scene_memory(scene, threads=max_threads() if has_openmp() else 1, ranks=domain.size)
+    if found is None:
+        return
+    share = 1.0
+    if domain.comm is not None:
+        from mpi4py import MPI
+        machine = domain.comm.Split_type(MPI.COMM_TYPE_SHARED)
+        share = machine.size / domain.size
+        machine.Free()
+    check_memory(*found, share=share)
 
 
 class Simulation:
@@ -83,6 +100,8 @@ class Simulation:
         self.units = UnitSystem.from_config(sec["InternalUnitSystem"])
         self.gamma = sph["adiabatic_index"]
         self.scheme = get_scheme(scene.scheme_name)
+        if ics is None:
+            _check_memory(scene, domain)
         self.ics = ics if ics is not None else load_initial_conditions(scene, self.units, domain)
         ics = self.ics
         self.kernel = KernelFunction(sph["kernel"], ics.dim, sph["resolution_eta"])

@@ -6,6 +6,7 @@ Each problem is one module (pyro2 style) holding
     DIMENSIONS    tuple of the dimensions it can be built in
     PARAMETERS    tuple of :class:`ProblemParameter`, the generator's options
     generate(dim, gamma, eta, **params) -> InitialConditions
+    particle_count(dim, **params) -> int   (optional: see :func:`particle_count`)
     exact_solution(...), error_metrics(fields, time, ...), plot(fields, time, path, ...)
 
 so that ``sph run``, ``sph compare``, ``sph plot`` and the tests use the same code.
@@ -106,6 +107,22 @@ def resolve_parameters(module, dim: int, params: dict) -> dict:
             for name, p in declared.items()}
 
 
+def scene_options(module, ic: dict) -> dict:
+    """The generator options of ``module`` that a scene's validated ``InitialConditions`` gives."""
+    return {p.name: ic[p.name] for p in module.PARAMETERS if p.name in ic}
+
+
+def particle_count(module, dim: int, params: dict) -> int:
+    """How many particles ``module.generate(dim, **params)`` makes, found without making them (for
+    the memory estimate); where a generator cuts a region out of its lattices, the count before the
+    cut (an upper bound). ``module.particle_count`` if it has one, else the ``layout`` lattice of
+    ``resolution`` points per side of its box."""
+    if hasattr(module, "particle_count"):
+        return module.particle_count(dim, **params)
+    p = resolve_parameters(module, dim, params)
+    return lattice_count(p["layout"], (p["resolution"],) * dim)
+
+
 def get_problem(name: str):
     """The problem module registered as ``name``; UnknownProblemError (a KeyError) if there is none."""
     try:
@@ -118,6 +135,7 @@ def get_problem(name: str):
 
 
 # Imported after the definitions above, which the problem modules import from this package.
+from .lattices import lattice_count  # noqa: E402
 from . import blob_test, cooling_multidt, feedback_event, gresho_chan, kelvin_helmholtz, noh, sedov_blast, sod_shock, square_test  # noqa: E402,E501
 
 #: Problem name -> module.

@@ -21,6 +21,7 @@ T < 0.9 T_wind)/M_cloud(0) (Agertz et al.), against t/t_cc with t_cc = sqrt(chi)
 """
 from __future__ import annotations
 
+import math
 import sys
 
 import numpy as np
@@ -123,6 +124,15 @@ def generate(dim: int = 3, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **para
         source=f"blob_test generator (resolution {p['resolution']}, {n_c} cloud particles)")
     ic.validate()
     return ic
+
+
+def particle_count(dim: int = 3, **params) -> int:
+    """An upper bound of :func:`generate`'s particles, without making them: the whole wind lattice
+    and the cloud lattice's points in the cube around the cloud's sphere."""
+    p = resolve_parameters(_THIS, dim, params)
+    k, k_c = lattice_sizes(p["resolution"], p["density_contrast"])
+    around = min(k_c, math.ceil(2 * RADIUS * k_c) + 1)
+    return 2 * 4 * k ** 3 + 2 * around ** 3
 
 
 def particle_counts(num_on_side: int, density_contrast: float = 10.0) -> tuple[int, int]:

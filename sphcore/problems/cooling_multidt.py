@@ -28,7 +28,7 @@ import sys
 import numpy as np
 
 from . import ProblemParameter, ProblemParameterError, resolve_parameters
-from .lattices import bcc
+from .lattices import bcc, lattice_count
 from ..initial_conditions import InitialConditions
 
 NAME = "cooling_multidt"
@@ -90,6 +90,11 @@ def heated_indices(x: np.ndarray, variant: str, seed: int = 42) -> np.ndarray:
     raise ProblemParameterError(
         f"cooling_multidt: only {len(chosen)} of {wanted} heated particles fit {EXCLUSION} "
         f"spacings apart")
+
+
+def particle_count(dim: int = 3, **params) -> int:
+    """N = 2 (resolution/2)^3 of :func:`generate`, without making the particles."""
+    return lattice_count("bcc", (resolve_parameters(_THIS, dim, params)["resolution"],) * 3)
 
 
 def generate(dim: int = 3, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) -> InitialConditions:

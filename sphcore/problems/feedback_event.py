@@ -25,7 +25,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import ProblemParameter, ProblemParameterError, resolve_parameters
-from .lattices import bcc
+from .lattices import bcc, lattice_count
 from ..initial_conditions import InitialConditions
 from ..units import UnitSystem
 
@@ -102,6 +102,11 @@ def sedov_radius(t: float, gamma: float = 5.0 / 3.0) -> float:
 
     c = constants(gamma)
     return xi0(3, gamma) * (c["E_inj"] * t ** 2 / c["rho"]) ** 0.2
+
+
+def particle_count(dim: int = 3, **params) -> int:
+    """N = 2 (resolution/2)^3 of :func:`generate`, without making the particles."""
+    return lattice_count("bcc", (resolve_parameters(_THIS, dim, params)["resolution"],) * 3)
 
 
 def generate(dim: int = 3, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) -> InitialConditions:

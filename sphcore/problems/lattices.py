@@ -22,6 +22,8 @@ relaxed in a periodic box).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import glass as _glass
@@ -88,6 +90,15 @@ def glass_region(points_per_side, lo, hi, *, kernel: str = _glass.DEFAULT_KERNEL
                          f"{spacing.tolist()} for {p.tolist()} points over {(hi - lo).tolist()}")
     n_tile = int(np.gcd.reduce(p))
     return _glass.tiled(n_tile, n_tile * float(spacing[0]), lo, hi, kernel, eta)
+
+
+def lattice_count(layout: str, points_per_side) -> int:
+    """The number of points :func:`lattice` gives for ``layout`` and ``points_per_side``, without
+    making them: prod(p) for cubic and glass, 2 prod(p/2) for BCC (a Python int: no overflow)."""
+    p = [int(k) for k in np.atleast_1d(points_per_side)]
+    if layout == "bcc":
+        return 2 * math.prod(k // 2 for k in p)
+    return math.prod(p)
 
 
 def lattice(layout: str, points_per_side, lo, hi, *, eta: float = 1.2348,

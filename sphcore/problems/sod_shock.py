@@ -13,7 +13,7 @@ import sys
 import numpy as np
 
 from . import ProblemParameter, ProblemParameterError, resolve_parameters
-from .lattices import lattice
+from .lattices import lattice, lattice_count
 from ..initial_conditions import InitialConditions
 
 NAME = "sod_shock"
@@ -59,6 +59,12 @@ def _points_per_side(dim: int, n: int, layout: str):
     if dim == 2:
         return (n, n // 2), (3 * n // 8, 3 * n // 16)
     return (2 * n, n, n), (n, n // 2, n // 2)
+
+
+def particle_count(dim: int, **params) -> int:
+    """N_L + N_R of :func:`generate`, without making the particles."""
+    p = resolve_parameters(_THIS, dim, params)
+    return sum(lattice_count(p["layout"], pts) for pts in _points_per_side(dim, p["resolution"], p["layout"]))
 
 
 def generate(dim: int, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) -> InitialConditions:

@@ -18,7 +18,7 @@ import sys
 import numpy as np
 
 from . import ProblemParameter, ProblemParameterError, resolve_parameters
-from .lattices import lattice
+from .lattices import lattice, lattice_count
 from ..initial_conditions import InitialConditions
 
 NAME = "square_test"
@@ -65,6 +65,16 @@ def _check_resolution(L: int) -> None:
 def _inside(x: np.ndarray) -> np.ndarray:
     lo, hi = SQUARE
     return (x[:, 0] > lo) & (x[:, 0] < hi) & (x[:, 1] > lo) & (x[:, 1] < hi)
+
+
+def particle_count(dim: int = 2, **params) -> int:
+    """The particles of :func:`generate` before the outer lattice is cut (2 L^2; unequal masses
+    4 L^2), without making them."""
+    p = resolve_parameters(_THIS, dim, params)
+    L, layout = p["resolution"], p["layout"]
+    if p["masses"] == "equal":
+        return 2 * lattice_count(layout, [L, L])
+    return lattice_count(layout, [2 * L, 2 * L])
 
 
 def generate(dim: int = 2, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) -> InitialConditions:
