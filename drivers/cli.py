@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 from drivers.options import MAX_THREADS, list_of, number, one_of, path
@@ -161,16 +162,23 @@ def _output_folder(args) -> Path:
     return Path(".")
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A Python warning (numpy's overflow, ...) as one line, without the source line it came from."""
+    print(f"sph: warning: {category.__name__}: {' '.join(str(message).split())}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
     from drivers.internal_errors import report, step
     from sphcore.errors import USER_ERRORS
 
     args = None
     try:
-        with step("reading the command line"):
-            args = build_parser().parse_args(argv)
-        with step(f"sph {args.command}"):
-            return _command(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
+            with step("reading the command line"):
+                args = build_parser().parse_args(argv)
+            with step(f"running `sph {args.command}`"):
+                return _command(args)
     except SystemExit as exc:         # argparse: --help, or its one-line error
         return exc.code if isinstance(exc.code, int) else 2
     except USER_ERRORS as exc:

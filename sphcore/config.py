@@ -312,7 +312,7 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
         ParamSpec("max_volume_change", float, 1.4, "largest kernel volume change in one step",
                   minimum=1.0, exclusive_minimum=True),
         ParamSpec("max_ghost_iterations", int, 30, "iterations allowed for h to converge",
-                  minimum=10, exclusive_minimum=True),
+                  minimum=10, exclusive_minimum=True, maximum=10000),
         ParamSpec("minimal_temperature", float, 0.0, "temperature floor (K; 0 = none)",
                   minimum=0.0),
         ParamSpec("initial_temperature", float, 0.0, "start-up temperature (K; 0 = use the ICs)",

@@ -107,8 +107,8 @@ class StatisticsFile:
         if resume_step is not None:
             self._file = _resume(path, resume_step)
             return
-        self._file = _open_new(path, overwrite)
         unit_lines = _unit_lines(units, gamma)
+        self._file = _open_new(path, overwrite)
         lines = ["# Global statistics file",
                  "######################################################",
                  "# The quantities are all given in internal units!",

@@ -117,12 +117,18 @@ class Simulation:
         X, T_ion = sph["H_mass_fraction"], sph["H_ionization_temperature"]
         T_min = sph["minimal_temperature"]
         u_min = 0.0
-        if T_min > 0:
-            u_min = float(self.units.temperature_to_internal_energy(
-                T_min, mean_molecular_weight(T_min, X, T_ion), self.gamma))
-        if sph["initial_temperature"] > 0:
-            T0 = sph["initial_temperature"]
-            p.u[:] = self.units.temperature_to_internal_energy(T0, mean_molecular_weight(T0, X, T_ion), self.gamma)
+        with np.errstate(over="ignore"):             # an overflow is refused just below
+            if T_min > 0:
+                u_min = float(self.units.temperature_to_internal_energy(
+                    T_min, mean_molecular_weight(T_min, X, T_ion), self.gamma))
+            if sph["initial_temperature"] > 0:
+                T0 = sph["initial_temperature"]
+                p.u[:] = self.units.temperature_to_internal_energy(T0, mean_molecular_weight(T0, X, T_ion),
+                                                                   self.gamma)
+        for key, u in (("minimal_temperature", u_min), ("initial_temperature", p.u[0] if p.n else 0.0)):
+            if not np.isfinite(u):
+                raise RunError(f"{scene.path}: SPH:{key} = {sph[key]:g} K is an internal energy beyond "
+                               f"double precision in these units")
         ti = sec["TimeIntegration"]
         self.timeline = TimeLine(ti["time_begin"], ti["time_end"], ti["dt_min"], ti["dt_max"])
         self.core_params = {

@@ -12,6 +12,7 @@ import astropy.constants as const
 import astropy.units as u
 import numpy as np
 
+from .config import ConfigError
 from .fields import UNIT_SYMBOLS
 
 #: Keys of SWIFT's ``InternalUnitSystem`` section (the time unit is length / velocity).
@@ -28,6 +29,8 @@ SWIFT_UNIT_ATTRIBUTES = {
 }
 
 _CGS_BASES = {"M": u.g, "L": u.cm, "t": u.s, "I": u.A, "T": u.K}
+#: Decades of the normal double-precision range (about 2.2e-308 to 1.8e308), less a margin.
+DOUBLE_DECADES = 300
 
 
 @dataclass(frozen=True)
@@ -92,8 +95,18 @@ class UnitSystem:
                 "I": self.current, "T": self.temperature}[symbol]
 
     def cgs_factor(self, units: dict) -> float:
-        """cgs value of one internal unit of a quantity with base-unit exponents ``units``."""
-        return math.prod(self.base(s) ** float(e) for s, e in units.items() if e)
+        """cgs value of one internal unit of a quantity with base-unit exponents ``units``; a
+        ConfigError when it lies beyond double precision (base units too far from 1)."""
+        log10 = sum(float(e) * math.log10(self.base(s)) for s, e in units.items() if e)
+        try:
+            if abs(log10) < DOUBLE_DECADES:
+                return math.prod(self.base(s) ** float(e) for s, e in units.items() if e)
+        except OverflowError:
+            pass
+        shown = " ".join(f"{s}^{e:g}" for s, e in units.items() if e)
+        raise ConfigError(f"InternalUnitSystem: the internal unit of {shown} would be 10^{log10:.0f} "
+                          f"in cgs, beyond double precision (10^-{DOUBLE_DECADES} to "
+                          f"10^{DOUBLE_DECADES}); choose base units nearer 1")
 
     def to_internal(self, quantity) -> float | np.ndarray:
         """Value of an astropy Quantity (any units made of g, cm, s, A, K) in internal units."""

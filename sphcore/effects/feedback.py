@@ -24,7 +24,7 @@ class Feedback(Effect):
                   exclusive_minimum=True),
         ParamSpec("time_first", float, 0.0, "time of the first event [time]"),
         ParamSpec("delta_time", float, 0.0, "time between events [time]", minimum=0.0),
-        ParamSpec("number_of_events", int, 1, "number of events", minimum=1),
+        ParamSpec("number_of_events", int, 1, "number of events", minimum=1, maximum=10 ** 6),
         ParamSpec("particle_ids", str, "", "comma-separated ids to heat (else the nearest to position)"),
         *(ParamSpec(f"position_{c}", float, 0.0, f"event position, {c} [length]") for c in "xyz"),
         ParamSpec("number_of_particles", int, 1, "particles heated per event (nearest to the position)",

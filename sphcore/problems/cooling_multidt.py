@@ -40,7 +40,7 @@ PARAMETERS = (
         "100) or 'many' (part 2: a random 1 per cent at 100)", choices=("static", "single", "many")),
     ProblemParameter(
         "resolution", int, 32, "BCC lattice points per side (even): N = 2 (n/2)^3", minimum=4),
-    ProblemParameter("seed", int, 42, "random seed of the 'many' variant's heated particles"),
+    ProblemParameter("seed", int, 42, "random seed of the 'many' variant's heated particles", minimum=0),
 )
 
 #: (u_bg, u_hot) per variant.
