@@ -104,3 +104,30 @@ def test_readme_commands_are_what_ci_runs():
     ci = (ROOT / ".ci/run").read_text()
     blocks = re.findall(r"```bash\n(.*?)\n```", readme, re.S)
     assert blocks[0] in ci and blocks[1] in ci
+
+
+def _fail(*args, **kwargs):
+    raise ZeroDivisionError("float division by zero\nin an inner loop")
+
+
+@pytest.mark.parametrize("target, step", [
+    ("sphcore.simulation.Simulation.advance", "while running the scene, at time-step 0 (t = 0)"),
+    ("sphcore.simulation.load_initial_conditions", "while setting up the run (initial conditions, "
+                                                   "particles, scheme)"),
+    ("drivers.run.load", "while reading the scene"),
+    ("drivers.run.set_threads", "while running `sph run`"),
+])
+def test_internal_error_is_one_line_and_a_traceback_file(tmp_path, capsys, monkeypatch, target, step):
+    """A failure that is not the input's: exit status 1, one line saying so and naming the step
+    that failed, and the traceback in the output folder, not on the terminal."""
+    monkeypatch.setattr(target, _fail)
+    out = tmp_path / "out"
+    rc = main(["run", str(ROOT / "configs/sod_shock_1d.yml"), "--output-dir", str(out), "--no-progress",
+               "--set", "InitialConditions:resolution=80"])
+    err = capsys.readouterr().err
+    assert rc == 1 and err.count("\n") == 1 and "Traceback" not in err, err
+    trace = out / "sph_internal_error.txt"
+    assert err.startswith(f"sph: internal error {step} (a fault of sph, not of the input): ZeroDivisionError: "
+                          f"float division by zero in an inner loop; full traceback in {trace}"), err
+    text = trace.read_text()
+    assert text.startswith("Traceback (most recent call last):") and "in _fail" in text
