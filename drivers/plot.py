@@ -7,7 +7,7 @@ import numpy as np
 
 from drivers.compare import problem_params, run_options, snapshot_fields
 from sphcore.problems import get_problem
-from sphcore.snapshot import read_snapshot
+from sphcore.snapshot import SnapshotError, read_snapshot
 
 
 def _scalar(value):
@@ -25,13 +25,17 @@ def plot_command(args) -> int:
                                 f"(it was run from an IC file); pass --problem NAME (e.g. sod_shock)")
     problem = get_problem(name)
     hydro = snap["hydro_scheme"]
-    fields = snapshot_fields(snap)
+    try:
+        fields = snapshot_fields(snap)
+        time = float(_scalar(snap["header"]["Time"]))
+        dim = int(_scalar(hydro["Dimension"]))
+        gamma = float(_scalar(hydro["Adiabatic index"]))
+    except KeyError as exc:
+        raise SnapshotError(f"snapshot {args.snapshot}: {exc} is missing; it is not a snapshot of a "
+                            f"hydro run") from None
     # the generator options the run used (layout, n_inject, ...), unless --problem names another one
     params = problem_params(problem, parameters) \
         if parameters.get("InitialConditions:generator") == name else {}
-    time = float(_scalar(snap["header"]["Time"]))
-    dim = int(_scalar(hydro["Dimension"]))
-    gamma = float(_scalar(hydro["Adiabatic index"]))
     scheme = hydro.get("Scheme", b"")
     scheme = scheme.decode() if isinstance(scheme, bytes) else str(scheme)
     out = Path(args.output) if args.output else Path(args.snapshot).with_suffix(".png")

@@ -7,8 +7,9 @@ from .problems import ProblemParameterError, UnknownProblemError
 from .restart import RestartError
 from .scheme import UnknownSchemeError
 from .simulation import RunError
+from .snapshot import SnapshotError
 
 USER_ERRORS = (ConfigError, InitialConditionsError, KernelError, ProblemParameterError,
                UnknownProblemError, UnknownSchemeError, RunError, RestartError, InvariantViolation,
                FileExistsError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
-               PermissionError, FloatingPointError)
+               PermissionError, FloatingPointError, SnapshotError)

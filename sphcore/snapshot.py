@@ -19,6 +19,10 @@ import h5py
 import numpy as np
 
 from .fields import UNIT_SYMBOLS
+
+
+class SnapshotError(ValueError):
+    """A file given as a snapshot that is not a readable snapshot (one line, exit status 2)."""
 from .particles import ParticleSet
 from .units import UnitSystem
 
@@ -117,7 +121,11 @@ def read_snapshot(path) -> dict:
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise FileNotFoundError(f"snapshot {path} not found")
-    with h5py.File(path, "r") as f:
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise SnapshotError(f"snapshot {path}: not a readable HDF5 file ({exc})") from None
+    with f:
         out = {key: _read_attrs(f[group]) if group in f else {}
                for key, group in (("header", "Header"), ("units", "Units"),
                                   ("parameters", "Parameters"), ("hydro_scheme", "HydroScheme"))}

@@ -131,3 +131,16 @@ def test_internal_error_is_one_line_and_a_traceback_file(tmp_path, capsys, monke
                           f"float division by zero in an inner loop; full traceback in {trace}"), err
     text = trace.read_text()
     assert text.startswith("Traceback (most recent call last):") and "in _fail" in text
+
+
+def test_plot_of_a_file_that_is_not_a_snapshot(tmp_path, capsys):
+    """A text file, and an HDF5 file without particles, given to `sph plot`: exit status 2, one line
+    naming the file and what is wrong with it."""
+    (tmp_path / "text.hdf5").write_text("not HDF5")
+    h5py.File(tmp_path / "empty.hdf5", "w").close()
+    for name, problem in (("text.hdf5", "not a readable HDF5 file"), ("empty.hdf5", "'Coordinates' is missing")):
+        assert main(["plot", str(tmp_path / name), "--problem", "sod_shock", "-o", str(tmp_path / "p.png")]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"sph: error: snapshot {tmp_path / name}: ") and problem in err, err
+        assert err.count("\n") == 1
+    assert not (tmp_path / "p.png").exists()
