@@ -57,8 +57,8 @@ class _CheckedList(_Checked):
         label = _label(self, option_string)
         entries = [entry.strip() for entry in value.split(",")]
         if not any(entries):
-            raise OptionError(f"{label} = {show_value(value)}: expected a comma-separated list of "
-                              f"{self.param().allowed()}")
+            raise OptionError(f"{label} = {show_value(value)}: expected a comma-separated list, each "
+                              f"entry {self.param().allowed()}")
         for entry in entries:
             if entry:
                 self.check(entry, f"{label} entry")

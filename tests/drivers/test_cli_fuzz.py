@@ -26,6 +26,7 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
 from drivers.cli import main  # noqa: E402
+from sphcore.openmp import max_threads, set_num_threads  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE = yaml.safe_load((ROOT / "configs/sod_shock_1d.yml").read_text())
@@ -103,6 +104,7 @@ def _check_outputs(out: Path, started: bool) -> None:
 @given(mutations=st.lists(mutation, max_size=3), options=st.lists(option, max_size=3))
 def test_sph_run_never_ends_in_a_traceback(mutations, options):
     folder = Path(tempfile.mkdtemp(prefix="sph-fuzz-"))
+    threads = max_threads()           # the runs set one thread; the tests after them get theirs back
     try:
         try:
             (folder / "scene.yml").write_text(yaml.safe_dump(_mutated(mutations), allow_unicode=True))
@@ -121,4 +123,5 @@ def test_sph_run_never_ends_in_a_traceback(mutations, options):
             assert all(line.startswith("sph: ") for line in lines), lines
         _check_outputs(folder / "out", started="sph: scene " in out.getvalue())
     finally:
+        set_num_threads(threads)
         shutil.rmtree(folder, ignore_errors=True)

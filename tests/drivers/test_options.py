@@ -61,7 +61,7 @@ BAD = [
     (["compare", SCENE, "--output-dir", "o", "--resolutions", "16,0"],
      "option --resolutions entry = '0': expected an integer >= 1"),
     (["compare", SCENE, "--output-dir", "o", "--resolutions", ","],
-     "option --resolutions = ',': expected a comma-separated list of an integer >= 1"),
+     "option --resolutions = ',': expected a comma-separated list, each entry an integer >= 1"),
     (["compare", SCENE, "--output-dir", "o", "--jobs", "0"], "option --jobs = '0': expected an integer >= 1"),
     (["compare", SCENE, "--output-dir", "o", "--timeout", "0"], "option --timeout = '0': expected a finite number > 0"),
     (["compare", SCENE, "--output-dir", "o", "--max-energy-drift", "-0.1"],
