@@ -28,7 +28,7 @@ import sys
 import numpy as np
 
 from . import ProblemParameter, ProblemParameterError, resolve_parameters
-from .lattices import bcc
+from .lattices import bcc, lattice_count
 from ..initial_conditions import InitialConditions
 
 NAME = "cooling_multidt"
@@ -40,7 +40,7 @@ PARAMETERS = (
         "100) or 'many' (part 2: a random 1 per cent at 100)", choices=("static", "single", "many")),
     ProblemParameter(
         "resolution", int, 32, "BCC lattice points per side (even): N = 2 (n/2)^3", minimum=4),
-    ProblemParameter("seed", int, 42, "random seed of the 'many' variant's heated particles"),
+    ProblemParameter("seed", int, 42, "random seed of the 'many' variant's heated particles", minimum=0),
 )
 
 #: (u_bg, u_hot) per variant.
@@ -90,6 +90,11 @@ def heated_indices(x: np.ndarray, variant: str, seed: int = 42) -> np.ndarray:
     raise ProblemParameterError(
         f"cooling_multidt: only {len(chosen)} of {wanted} heated particles fit {EXCLUSION} "
         f"spacings apart")
+
+
+def particle_count(dim: int = 3, **params) -> int:
+    """N = 2 (resolution/2)^3 of :func:`generate`, without making the particles."""
+    return lattice_count("bcc", (resolve_parameters(_THIS, dim, params)["resolution"],) * 3)
 
 
 def generate(dim: int = 3, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) -> InitialConditions:
