@@ -40,6 +40,8 @@ TINY = {
     ("blob_test", 3): ("resolution", 8, 0.03),
     ("feedback_event", 3): ("resolution", 8, 3e-7),
     ("cooling_multidt", 3): ("resolution", 8, 0.001),
+    ("vacuum", 1): ("resolution", 64, 0.005), ("vacuum", 2): ("resolution", 32, 0.005),
+    ("vacuum", 3): ("resolution", 32, 0.005),
 }
 
 #: Energy drift |E(end) - E(0)|/E(0), E = E_kin + E_int, allowed after these few steps of a scene
@@ -72,12 +74,8 @@ def _cases():
             yield pytest.param(path, scheme, id=f"{path.stem}-{scheme}")
 
 
-@pytest.fixture(scope="module", autouse=True)
-def glass_cache(tmp_path_factory):
-    """One glass cache for the module (the glass scenes relax their tiny glasses once)."""
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("SPH_GLASS_CACHE", str(tmp_path_factory.mktemp("glasses")))
-        yield
+#: The glass scenes relax their tiny glasses once per module.
+pytestmark = pytest.mark.usefixtures("module_glass_cache")
 
 
 def test_every_problem_and_dimension_has_a_config():
