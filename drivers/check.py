@@ -15,8 +15,8 @@ it finished, how far the invariants went, and how long it took:
 Cases: Noh 2D/3D, Sedov 3D with E0 in one particle (energy contrast 1e6), feedback events (10^7.5 K
 in 100 K and 1e4 K gas, four repeated events, an event beside a cooling slab), strong cooling on
 short steps beside long-step neighbours (cooling_multidt), a dense blob in a near-vacuum (contrast
-1e4), gas leaving into a void with open boundaries, a 14-bin time-step hierarchy, colliding flows
-at Mach 30. Two sizes: the default ("full": 2-90 s per run here, 7.5 min for the 36 runs with
+1e4), gas leaving into a void with open boundaries, a gas slab expanding into vacuum (2D glass), a
+14-bin time-step hierarchy, colliding flows at Mach 30. Two sizes: the default ("full": 2-90 s per run here, 7.5 min for the 36 runs with
 --jobs 2 --threads 1) and ``--quick`` (0.2-4 s per run, ~25 s for all, for the test suite).
 Status of a run:
 
@@ -405,6 +405,15 @@ def _void_metrics(sim, size):
             "h_max_over_h_min": float(p.h.max() / p.h.min())}
 
 
+def _vacuum_metrics(sim, size):
+    from sphcore.problems import vacuum
+
+    ic = sim.scene.sections["InitialConditions"]
+    m = vacuum.error_metrics(_fields(sim), sim.timeline.time(sim.ti_current), sim.gamma, dim=sim.particles.dim,
+                             resolution=ic["resolution"], layout=ic["layout"])
+    return {k: m[k] for k in ("front_lag", "front_velocity", "front_velocity_exact", "L1_rho", "h_max")}
+
+
 def _colliding_metrics(sim, size):
     p = sim.particles
     t = sim.timeline.time(sim.ti_current)
@@ -440,6 +449,10 @@ _INDIVIDUAL_STEPS = (
     "with individual time-steps an active particle's force on an inactive neighbour is only "
     "applied when the neighbour is active, so momentum is conserved to round-off only while the "
     "flow stays symmetric enough for those half-pair forces to cancel: ")
+
+
+#: The vacuum case's energy tolerance in units of E0 (measured: see its `why`).
+VACUUM_ENERGY_TOLERANCE = 5e-3
 
 
 def build_cases() -> list[Case]:
@@ -533,6 +546,20 @@ def build_cases() -> list[Case]:
              why="No force from outside. Energy measured (quick / full): 1.2e-4 / 4.9e-4 (all "
                  "schemes within 1.5x), tolerance 1e-2; momentum 1e-16 / 2.6e-16, tolerance 1e-10. "
                  "42 (quick) and 68 (full) per cent of the particles end outside the initial cube."),
+        Case("vacuum_2d", "Gas slab expanding into vacuum (2D glass; the front moves out at 3 c0, "
+             "h grows sevenfold at the edge)", "vacuum_2d.yml",
+             {"quick": ["InitialConditions:resolution=64", "Statistics:delta_time=1e-3", "Snapshots:delta_time=0.1"],
+              "full": ["InitialConditions:resolution=256", "Statistics:delta_time=1e-3", "Snapshots:delta_time=0.1"]},
+             energy_tolerance={"quick": VACUUM_ENERGY_TOLERANCE, "full": VACUUM_ENERGY_TOLERANCE},
+             momentum_tolerance=5e-4, metrics=_vacuum_metrics,
+             why="The hard case of every galaxy simulation's edges: the outer particles' kernels are "
+                 "half empty and their h grows from 0.0095 to 0.05 (full). No external force. Energy "
+                 "measured (quick / full): SPHENIX 2.0e-4 / 9.1e-5, traditional 2.0e-4 / 5.8e-5, "
+                 "ANARCHY-PE 6.7e-4 / 1.7e-4 of E0 (tolerance 5e-3). Momentum: the glass is not "
+                 "symmetric and with individual steps the half-pair forces do not cancel: 3.4e-5 to "
+                 "4.4e-5 (quick), 1.3e-5 to 1.8e-5 (full); tolerance 5e-4. The front layer ends 0.007 "
+                 "(quick) / 0.009 (full) ahead of its exact Lagrangian position, at 2.02 / 2.63 against "
+                 "the exact 1.95 / 2.51 (metrics; sphcore.problems.vacuum)."),
         Case("timestep_hierarchy_2d", "Time-step hierarchy of 2^12 and more: one particle 1e8 times "
              "hotter than the background (sound-speed contrast 1e4, 13.3 bins)", "check_hydro.yml",
              {size: ["TimeIntegration:time_end=64", "TimeIntegration:dt_max=64",
