@@ -26,6 +26,7 @@ lattice by itself); a glass has no such layers. In 1D the problem has no such de
 from __future__ import annotations
 
 import sys
+import warnings
 
 import numpy as np
 
@@ -102,6 +103,10 @@ def generate(dim: int, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) 
     if layout == "glass":
         x = tiled(GLASS_TILE, GLASS_TILE * WIDTH / per_side[0], lo, hi, eta=eta)
     else:
+        if dim > 1:
+            warnings.warn("vacuum: on a lattice in 2D or 3D the planar layers of the edge keep their "
+                          "density and the front stalls (see sphcore.problems.vacuum); use layout glass",
+                          RuntimeWarning, stacklevel=2)
         x = lattice(layout, per_side, lo, hi, eta=eta)
     volume = WIDTH ** dim
     count = len(x)

@@ -6,6 +6,8 @@ H0 = gamma_K h0 of the initial smoothing length, so the front layer's position m
 exact Lagrangian one by up to H0, and its velocity by up to what the exact fan's velocity changes
 over the kernel's full width 2 H0 (the fan's velocity gradient is 2/((gamma+1) t)).
 """
+import warnings
+
 import numpy as np
 import pytest
 
@@ -50,7 +52,9 @@ def test_exact_solution_conserves_mass_and_follows_its_particles():
 def test_generator_fills_the_slab_at_unit_density(dim, layout, count):
     """N particles of equal mass rho0 V / N inside |x - 1| < 0.25 at rest with u = P0/((gamma-1)
     rho0) (resolution 32: 16 points across the slab, 32 for the glass tiles)."""
-    ic = vacuum.generate(dim, GAMMA, resolution=32, layout=layout)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)      # the lattice's stalling front
+        ic = vacuum.generate(dim, GAMMA, resolution=32, layout=layout)
     assert ic.n == count
     assert np.all(np.abs(ic.x[:, 0] - vacuum.CENTRE) < 0.5 * vacuum.WIDTH)
     assert ic.m.sum() == pytest.approx(vacuum.RHO0 * vacuum.WIDTH ** dim, rel=1e-12)
@@ -135,8 +139,10 @@ def test_2d_lattice_front_stalls(tmp_path):
     """The same slab on a square lattice (traditional SPH; every scheme alike): the planar layers part
     by more than a kernel support, each keeps rho ~ 0.4 rho0 from its own particles at h = 0.0154
     (2 spacings), and they coast. The front layer ends 0.041 (> H0 = 0.019) behind its exact
-    position at 1.47 instead of 2.26: the reason the problem's 2D and 3D default is a glass."""
-    sim, H0 = run(2, "traditional", 128, "cubic", tmp_path)
+    position at 1.47 instead of 2.26: the reason the problem's 2D and 3D default is a glass, and
+    the generator warns."""
+    with pytest.warns(RuntimeWarning, match="the front stalls"):
+        sim, H0 = run(2, "traditional", 128, "cubic", tmp_path)
     metrics, _, t = front_errors(sim, 128, "cubic")
     assert metrics["front_lag"] > 2.0 * H0
     assert metrics["front_velocity_error"] > 2.0 / (sim.gamma + 1.0) * 2.0 * H0 / t
