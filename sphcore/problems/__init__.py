@@ -118,7 +118,7 @@ def get_problem(name: str):
 
 
 # Imported after the definitions above, which the problem modules import from this package.
-from . import blob_test, cooling_multidt, feedback_event, gresho_chan, kelvin_helmholtz, noh, sedov_blast, sod_shock, square_test, vacuum  # noqa: E402,E501
+from . import blob_test, cooling_multidt, feedback_event, gresho_chan, interacting_blast_waves, kelvin_helmholtz, noh, sedov_blast, sod_shock, square_test, vacuum  # noqa: E402,E501
 
 #: Problem name -> module.
-PROBLEMS = {module.NAME: module for module in (sod_shock, sedov_blast, square_test, gresho_chan, noh, kelvin_helmholtz, blob_test, feedback_event, cooling_multidt, vacuum)}  # noqa: E501
+PROBLEMS = {module.NAME: module for module in (sod_shock, sedov_blast, square_test, gresho_chan, noh, kelvin_helmholtz, blob_test, feedback_event, cooling_multidt, vacuum, interacting_blast_waves)}  # noqa: E501

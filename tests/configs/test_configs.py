@@ -42,6 +42,7 @@ TINY = {
     ("cooling_multidt", 3): ("resolution", 8, 0.001),
     ("vacuum", 1): ("resolution", 64, 0.005), ("vacuum", 2): ("resolution", 32, 0.005),
     ("vacuum", 3): ("resolution", 32, 0.005),
+    ("interacting_blast_waves", 1): ("resolution", 100, 0.0005),
 }
 
 #: Energy drift |E(end) - E(0)|/E(0), E = E_kin + E_int, allowed after these few steps of a scene
@@ -52,9 +53,10 @@ ENERGY_TOLERANCE = 1e-3
 #: ANARCHY-PE's known energy error in shocks (its dissipation goes into dA/dt at fixed weighted
 #: density, which depends on the neighbours' A: tests/sphcore/test_individual_timesteps.py measures
 #: 23 per cent in Sedov by t = 0.05, `sph check` allows 0.1 in its shock cases): in these few steps
-#: 3.6e-2 (Sedov 1D) and 1.6e-3 (Noh 3D) measured. Allowed: 0.1, as `sph check`.
+#: 3.6e-2 (Sedov 1D), 1.6e-3 (Noh 3D) and 5.1e-3 (interacting blast waves) measured. Allowed: 0.1,
+#: as `sph check`.
 ANARCHY_SHOCK_TOLERANCE = 0.1
-ANARCHY_SHOCK_PROBLEMS = ("sedov_blast", "noh")
+ANARCHY_SHOCK_PROBLEMS = ("sedov_blast", "noh", "interacting_blast_waves")
 
 
 def _scene(path: Path) -> dict:
