@@ -16,7 +16,7 @@ Cases: Noh 2D/3D, Sedov 3D with E0 in one particle (energy contrast 1e6), feedba
 in 100 K and 1e4 K gas, four repeated events, an event beside a cooling slab), strong cooling on
 short steps beside long-step neighbours (cooling_multidt), a dense blob in a near-vacuum (contrast
 1e4), gas leaving into a void with open boundaries, a gas slab expanding into vacuum (2D glass), a
-14-bin time-step hierarchy, colliding flows at Mach 30. Two sizes: the default ("full": 2-90 s per run here, 7.5 min for the 36 runs with
+14-bin time-step hierarchy, colliding flows at Mach 30, interacting blast waves (1D). Two sizes: the default ("full": 2-90 s per run here, 7.5 min for the 36 runs with
 --jobs 2 --threads 1) and ``--quick`` (0.2-4 s per run, ~25 s for all, for the test suite).
 Status of a run:
 
@@ -414,6 +414,13 @@ def _vacuum_metrics(sim, size):
     return {k: m[k] for k in ("front_lag", "front_velocity", "front_velocity_exact", "L1_rho", "h_max")}
 
 
+def _blast_waves_metrics(sim, size):
+    from sphcore.problems import interacting_blast_waves
+
+    m = interacting_blast_waves.error_metrics(_fields(sim), sim.timeline.time(sim.ti_current), sim.gamma)
+    return {k: m[k] for k in ("rho_max", "x_rho_max", "L1rel_rho", "L1rel_P")}
+
+
 def _colliding_metrics(sim, size):
     p = sim.particles
     t = sim.timeline.time(sim.ti_current)
@@ -453,6 +460,8 @@ _INDIVIDUAL_STEPS = (
 
 #: The vacuum case's energy tolerance in units of E0 (measured: see its `why`).
 VACUUM_ENERGY_TOLERANCE = 5e-3
+#: The interacting blast waves' energy tolerance in units of E0 (measured: see its `why`).
+BLAST_WAVES_ENERGY_TOLERANCE = 1e-2
 
 
 def build_cases() -> list[Case]:
@@ -560,6 +569,21 @@ def build_cases() -> list[Case]:
                  "4.4e-5 (quick), 1.3e-5 to 1.8e-5 (full); tolerance 5e-4. The front layer ends 0.007 "
                  "(quick) / 0.009 (full) ahead of its exact Lagrangian position, at 2.02 / 2.63 against "
                  "the exact 1.95 / 2.51 (metrics; sphcore.problems.vacuum)."),
+        Case("interacting_blast_waves_1d", "Interacting blast waves (Woodward & Colella 1984): pressure "
+             "jumps of 1e5 and 1e4, two blasts reflected by mirror walls and colliding", "interacting_blast_waves_1d.yml",
+             {"quick": ["InitialConditions:resolution=50", "Statistics:delta_time=3.8e-4", "Snapshots:delta_time=0.038"],
+              "full": ["InitialConditions:resolution=800", "Statistics:delta_time=3.8e-4", "Snapshots:delta_time=0.038"]},
+             energy_tolerance={"quick": BLAST_WAVES_ENERGY_TOLERANCE, "full": BLAST_WAVES_ENERGY_TOLERANCE},
+             energy_per_scheme={"anarchy-pe": _ANARCHY_SHOCKS}, momentum_tolerance=1e-4,
+             metrics=_blast_waves_metrics,
+             why="Mirror walls let no energy through. Energy measured (quick / full): SPHENIX 3.8e-4 / "
+                 "3.3e-4, traditional 1.8e-3 / 3.5e-3, ANARCHY-PE 2.4e-2 / 1.6e-2 of E0 (tolerance "
+                 "1e-2, ANARCHY-PE 0.1 as in the other shock cases). Momentum: zero by the mirror "
+                 "symmetry, which round-off breaks as the blasts collide: 3e-15 to 9e-14 (quick), "
+                 "4e-13 to 1.6e-6 (full); tolerance 1e-4. Full size is the scene's resolution 800: "
+                 "relative L1 of rho against the stored reference 0.012 (SPHENIX), 0.023 "
+                 "(traditional), 0.066 (ANARCHY-PE, whose contacts overshoot to rho 8.1 against 6.5); "
+                 "14 636 to 36 166 steps."),
         Case("timestep_hierarchy_2d", "Time-step hierarchy of 2^12 and more: one particle 1e8 times "
              "hotter than the background (sound-speed contrast 1e4, 13.3 bins)", "check_hydro.yml",
              {size: ["TimeIntegration:time_end=64", "TimeIntegration:dt_max=64",

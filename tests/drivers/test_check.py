@@ -1,12 +1,13 @@
 """`sph check`, the stability suite (drivers/check.py): the quick campaign for every scheme, its
 report, the expected failures, and the status rules.
 
-The quick campaign (13 cases x 3 schemes, each run a child process) is one module fixture. Measured
-here with OMP_NUM_THREADS=1 on a two-core machine shared with other jobs (load 3-4): 27 s for the
-campaign (24 s of it inside the runs), 33-43 s for this file. Runs take 0.07 s (the ANARCHY-PE
-expected failures, which stop at step 1-2) to 3.9 s (feedback_cooling, ~1400 steps of the cooling
-shell); every other run 0.2-1.7 s. Result: pass 32, xfail 7 (ANARCHY-PE on sedov_point_3d,
-timestep_hierarchy_2d, the four feedback cases and cooling_multidt).
+The quick campaign (14 cases x 3 schemes, each run a child process) is one module fixture. Measured
+here with OMP_NUM_THREADS=1 on a two-core machine shared with other jobs (load 3-4), before the
+vacuum and blast-wave cases: 27 s for the campaign (24 s of it inside the runs), 33-43 s for this
+file. Runs take 0.07 s (the ANARCHY-PE expected failures, which stop at step 1-2) to 3.9 s
+(feedback_cooling, ~1400 steps of the cooling shell); the interacting blast waves (800-2300 steps)
+are now the longest, about 3x feedback_cooling. Result: pass 35, xfail 7 (ANARCHY-PE on
+sedov_point_3d, timestep_hierarchy_2d, the four feedback cases and cooling_multidt).
 """
 import json
 import time
@@ -68,12 +69,14 @@ def test_nothing_unexpected(quick):
 def test_the_stress_is_there(quick):
     """The cases do stress what they claim: the hierarchy case spans >= 12 time-bins, the blob
     contrast is >= 1e4, the colliding flows start at Mach 30, the void case's gas leaves the box,
-    feedback events were injected, the Noh runs report their wall heating, and the vacuum front
+    feedback events were injected, the Noh runs report their wall heating, the interacting blast
+    waves have collided (peak density > 5; 6.5 in the reference), and the vacuum front
     (h grows from 0.019 to ~0.09) keeps within one initial kernel support H0 = 0.038 of its exact
     position (measured 0.007 ahead)."""
     runs = quick["runs"]
     for scheme in registry():
         assert runs[("timestep_hierarchy_2d", scheme)]["bin_spread_max"] >= 12
+        assert runs[("interacting_blast_waves_1d", scheme)]["metrics"]["rho_max"] > 5.0     # collided
         vacuum = runs[("vacuum_2d", scheme)]["metrics"]
         assert abs(vacuum["front_lag"]) < 1.977 * 1.2348 / 64 and vacuum["h_max"] > 4 * 1.2348 / 64
         assert runs[("feedback_repeated", scheme)]["metrics"]["events"] == 4 or \
