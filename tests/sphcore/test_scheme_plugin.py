@@ -1,17 +1,14 @@
 """A hydro scheme from a separate package plugs in with no edit to sphcore/, schemes/ or drivers/.
 
-``tests/toy_scheme/`` is a complete plugin: a setuptools/Cython project whose ``toy_sph/hydro.pyx``
-instantiates ``sphcore/templates/loops.pxi`` with its own hooks (pressure-only SPH: the core's
-density sums and h iteration, its own force pair, no viscosity) and registers ``toy`` in the
+``tests/toy_scheme/`` is a complete plugin: a setuptools/Cython project whose ``toy_sph/hydro.pxi``
+holds its hooks (pressure-only SPH: the core's density sums and h iteration, its own force pair, no
+viscosity), whose setup.py has sphcore.plugin_build generate the module that instantiates the core's
+loops with them, and which registers ``toy`` in the
 ``sphpkg.schemes`` entry-point group. It is built against the installed sphcore (the ``.pxd`` and
-``.pxi`` files are found below sphcore's parent folder), so it is pip-installed without build
-isolation: everything it needs (setuptools, Cython, numpy, sphcore) is already installed, and the
-test needs no network. The plugin is uninstalled at the end.
+``.pxi`` files are found below sphcore's parent folder); the ``plugin`` fixture (tests/conftest.py)
+pip-installs it without build isolation and uninstalls it at the end.
 """
-import importlib
-import importlib.util
 import os
-import shutil
 import subprocess
 import sys
 import warnings
@@ -21,81 +18,35 @@ import numpy as np
 import pytest
 
 import sphcore
+from schemes import SCHEMES
 from sphcore.config import ConfigWarning, load_scene
 from sphcore.problems import get_problem, sod_shock
 from sphcore.run_files import compute_statistics
-from sphcore.scheme import Scheme, _builtin_schemes, get_scheme, registry
+from sphcore.scheme import Scheme, get_scheme, registry
 from sphcore.simulation import Simulation
 from sphcore.snapshot import read_snapshot
 
 TOY_DIR = Path(__file__).resolve().parents[1] / "toy_scheme"
 REPO = Path(__file__).resolve().parents[2]
 SCENE_1D = REPO / "configs" / "sod_shock_1d.yml"
-DIST = "toy-sph"
-
-
-def pip(*args, timeout=600):
-    return subprocess.run([sys.executable, "-m", "pip", *args], capture_output=True, text=True,
-                          timeout=timeout)
-
-
-class Plugin:
-    """The installed toy plugin (uninstall() is idempotent)."""
-
-    def __init__(self):
-        self.installed = False
-
-    def install(self, src: Path):
-        if pip("--version").returncode != 0:
-            pytest.skip(f"pip is not available for {sys.executable}: cannot install the toy plugin")
-        missing = [m for m in ("setuptools", "Cython", "numpy") if importlib.util.find_spec(m) is None]
-        if missing:
-            # the plugin compiles against the *installed* sphcore, so it cannot be built in an isolated
-            # build environment (which would not have sphcore): its build deps must be installed here
-            pytest.skip(f"{', '.join(missing)} not installed in this environment; the toy plugin is built "
-                        "without build isolation against the installed sphcore (pip install cython setuptools)")
-        # offline: every build requirement is already in this environment
-        res = pip("install", "--no-build-isolation", "--no-deps", "-q", str(src))
-        assert res.returncode == 0, f"pip install of the toy plugin failed:\n{res.stdout}\n{res.stderr}"
-        self.installed = True
-        importlib.invalidate_caches()
-
-    def uninstall(self):
-        if self.installed:
-            res = pip("uninstall", "-y", "-q", DIST)
-            assert res.returncode == 0, f"pip uninstall failed:\n{res.stdout}\n{res.stderr}"
-            self.installed = False
-            importlib.invalidate_caches()
-
-
-@pytest.fixture(scope="module")
-def plugin(tmp_path_factory):
-    # build from a copy: pip/setuptools/Cython write build/, *.egg-info and hydro.c beside the sources
-    src = tmp_path_factory.mktemp("toy") / "toy_scheme"
-    shutil.copytree(TOY_DIR, src, ignore=shutil.ignore_patterns("build", "*.egg-info", "*.c", "*.so"))
-    p = Plugin()
-    try:
-        p.install(src)
-        yield p
-    finally:
-        p.uninstall()
 
 
 def test_toy_package_layout():
     """The plugin is a standalone project: pyproject with a Cython build requirement and the entry
-    point, setup.py taking the include path from the installed sphcore, and a hydro.pyx that
-    includes the core's loop template."""
+    point, setup.py taking the include path from the installed sphcore and generating the loop
+    module from the declaration, and the hooks in hydro.pxi."""
     pyproject = (TOY_DIR / "pyproject.toml").read_text()
     assert 'requires = ["setuptools>=61", "cython>=3", "numpy"]' in pyproject
     assert '[project.entry-points."sphpkg.schemes"]' in pyproject and 'toy = "toy_sph:SCHEME"' in pyproject
     setup = (TOY_DIR / "setup.py").read_text()
     assert "os.path.dirname(os.path.dirname(os.path.abspath(sphcore.__file__)))" in setup
     assert "include_path=[CORE_PARENT]" in setup and "numpy.get_include()" in setup
-    assert 'include "sphcore/templates/loops.pxi"' in (TOY_DIR / "toy_sph" / "hydro.pyx").read_text()
+    assert "write_module(" in setup
+    assert "cdef inline void force_pair(" in (TOY_DIR / "toy_sph" / "hydro.pxi").read_text()
     # the core ships what a plugin compiles against
     core = Path(sphcore.__file__).parent
     for name in ("templates/loops.pxi", "templates/context.pxi", "core_fields.pxd", "kernels.pxd",
-                 "neighbours.pxd", "sph_common.pxd"):
+                 "neighbours.pxd", "hydro_blocks.pxd", "plugin_build.py"):
         assert (core / name).is_file(), name
 
 
@@ -105,8 +56,8 @@ def test_registry_lists_the_plugin(plugin):
     schemes = registry()
     assert "toy" in schemes and "traditional" in schemes
     toy = schemes["toy"]
-    assert isinstance(toy, Scheme) and toy.module == "toy_sph.hydro" and toy.loops == ("density", "force")
-    assert "toy" not in _builtin_schemes()
+    assert isinstance(toy, Scheme) and toy.module == "toy_sph._loops" and toy.loops == ("density", "force")
+    assert "toy" not in {s.name for s in SCHEMES}
     compiled = Path(toy.compiled().__file__).resolve()
     assert compiled.suffix in (".so", ".pyd")
     for folder in ("sphcore", "schemes", "drivers"):
@@ -150,6 +101,43 @@ def test_sod_runs_with_the_plugin(plugin, tmp_path):
     assert abs(st["E_kin"] + st["E_int"] - E0) / E0 < 1e-3
     err = sod_shock.error_metrics(dict(x=p.x, v=p.v, rho=p.rho, P=p.P, u=p.u, h=p.h), summary["time"], dim=1)
     assert err["L1_rho"] < 0.04 and err["L1_v"] < 0.1, err
+
+
+def run_exchange_sod(tmp_path, threads):
+    """The 1D Sod (resolution 200, t = 0.05) with the toy-exchange scheme on `threads` threads:
+    (momentum at the start, at the end, sum m |v|, the particle set)."""
+    from sphcore.openmp import max_threads, set_num_threads
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConfigWarning)
+        scene = load_scene(SCENE_1D, ["InitialConditions:resolution=200", "TimeIntegration:time_end=0.05"],
+                           scheme="toy-exchange", scheme_lookup=get_scheme, problem_lookup=get_problem)
+    before = max_threads()
+    set_num_threads(threads)
+    try:
+        sim = Simulation(scene, tmp_path / f"t{threads}", overwrite=True, progress=False)
+        p = sim.particles
+        momentum = lambda: (p.m[:, None] * p.v_full + p.dp).sum(axis=0)
+        start = momentum()
+        sim.run()
+        return start, momentum(), float(np.sum(p.m * np.linalg.norm(p.v_full, axis=1))), p
+    finally:
+        set_num_threads(before)
+
+
+def test_exchange_loop_conserves_momentum_with_individual_steps(plugin, tmp_path):
+    """The pair-exchange loop (toy-exchange plugin, registered by the same package): every pair's
+    two momentum increments are equal and opposite to the bit and the inactive partner receives
+    its own, so with individual time-steps (the Sod tube uses three bins) the total momentum,
+    kicked plus pending, stays zero to round-off (measured 2.8e-15 of sum m |v|; asserted 1e-13),
+    and 1 and 2 threads give the same bits."""
+    start, end, scale, p = run_exchange_sod(tmp_path, 1)
+    assert len(np.unique(p.time_bin)) > 1
+    assert np.all(np.abs(start) == 0.0)
+    assert np.all(np.abs(end) < 1e-13 * scale), (end, scale)
+    _, _, _, p2 = run_exchange_sod(tmp_path, 2)
+    for name in ("x", "v_full", "dp", "rho", "h"):
+        assert np.array_equal(p[name], p2[name]), name
 
 
 def test_uninstall_removes_the_scheme(plugin):
