@@ -1,5 +1,7 @@
 """Fixtures shared by several test folders.
 
+``module_glass_cache``: one glass cache (SPH_GLASS_CACHE) per test module, in a temporary folder.
+
 ``plugin``: the out-of-tree toy scheme of ``tests/toy_scheme/`` (a setuptools/Cython project that
 registers ``toy`` in the ``sphpkg.schemes`` entry-point group), pip-installed once per session and
 uninstalled at its end. It is built against the installed sphcore (the ``.pxd`` and ``.pxi`` files
@@ -69,3 +71,12 @@ def plugin(tmp_path_factory):
         yield p
     finally:
         p.uninstall()
+
+
+@pytest.fixture(scope="module")
+def module_glass_cache(tmp_path_factory):
+    """One glass cache (SPH_GLASS_CACHE) for a test module: the glasses its scenes need are relaxed
+    once per module, in a temporary folder."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("SPH_GLASS_CACHE", str(tmp_path_factory.mktemp("glasses")))
+        yield
