@@ -55,6 +55,11 @@ def pressure(x) -> np.ndarray:
     return np.select([x < BOUNDS[0], x < BOUNDS[1]], PRESSURES[:2], PRESSURES[2])
 
 
+def particle_count(dim: int = 1, **params) -> int:
+    """2 n of :func:`generate` (n = resolution and as many mirror images), without making them."""
+    return 2 * resolve_parameters(_THIS, dim, params)["resolution"]
+
+
 def generate(dim: int, gamma: float = GAMMA, eta: float = 1.2348, **params) -> InitialConditions:
     """``resolution`` particles on [0, 1] and their mirror images on [1, 2] (ids 1..n on [0, 1],
     n+1..2n their images in reverse order); m = rho0 / n, u = P/((gamma-1) rho0), h = eta m/rho0."""

@@ -83,6 +83,12 @@ def valid_until(gamma: float = 5.0 / 3.0) -> float:
     return min(0.5 * WIDTH / sound_speed(gamma), 0.5 * (SIDE - WIDTH) / front_speed(gamma))
 
 
+def particle_count(dim: int, **params) -> int:
+    """(resolution/2)^dim of :func:`generate` (the glass's tiling gives as many), without making
+    the particles."""
+    return (resolve_parameters(_THIS, dim, params)["resolution"] // 2) ** dim
+
+
 def generate(dim: int, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **params) -> InitialConditions:
     """The slab in ``dim`` dimensions (see PARAMETERS). Equal masses m = rho0 V / N; u = P0/((gamma-1)
     rho0); initial h = eta (m/rho0)^(1/dim); ids 1..N in lattice order."""
