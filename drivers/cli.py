@@ -40,6 +40,9 @@ def build_parser() -> argparse.ArgumentParser:
                           f"outgrows it; default {DEFAULT_HALO_MARGIN})")
     run.add_argument("--check-ids", action="store_true",
                      help="under MPI: check every step that each particle lives on exactly one rank")
+    run.add_argument("--dry-run", action="store_true",
+                     help="validate the scene, print what would be simulated, write used_parameters.yml "
+                          "and unused_parameters.yml, take no step")
     run.add_argument("--summary-json", metavar="FILE",
                      help="write the run's summary (steps, updates, timers; per rank under MPI) as JSON")
 

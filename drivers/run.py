@@ -12,6 +12,7 @@ from sphcore.config import ConfigWarning, load_scene
 from sphcore.domain import DEFAULT_HALO_MARGIN
 from sphcore.problems import get_problem
 from sphcore.scheme import get_scheme, registry
+from sphcore.snapshot import snapshot_name
 
 
 
@@ -104,6 +105,14 @@ def _run(args, domain=None) -> int:
     simulated = ["hydrodynamics"] + [e.description for e in sim.effects]
     skipped = [cls.description for name, cls in effect_classes().items() if name not in scene.sections]
     say(f"sph: simulating {', '.join(simulated)}; not simulating {', '.join(skipped + ['self-gravity'])}")
+    if getattr(args, "dry_run", False):
+        if root:
+            for line in dry_run_report(sim):
+                say(f"sph: {line}")
+            for path in sim.write_parameter_files():
+                say(f"sph: wrote {path}")
+            say("sph: dry run: the scene is valid; no step taken")
+        return 0
     summary = sim.run(max_steps=args.max_steps, resume=args.restart)
     if args.summary_json and root:
         _write_json(Path(args.summary_json), summary)
@@ -124,6 +133,25 @@ def _run(args, domain=None) -> int:
             say(f"sph: stopped ({summary['stopped']}) at step {summary['steps']}")
         return {"SIGINT": 130, "SIGTERM": 143}.get(summary["stopped"], 0)
     return 0
+
+
+def dry_run_report(sim) -> list[str]:
+    """What a run of `sim` would write, one line per fact (printed by `sph run --dry-run` after
+    the particles, scheme and effects): the snapshots, the statistics and the output folder."""
+    sec = sim.scene.sections
+    times = sim.snapshot_times()
+    basename = sec["Snapshots"]["basename"]
+    if times:
+        names = snapshot_name(basename, 0) + (f" to {snapshot_name(basename, len(times) - 1)}"
+                                              if len(times) > 1 else "")
+        snapshots = f"{len(times)} snapshot(s) {names} at t = {times[0]:g} to {times[-1]:g}"
+    else:
+        snapshots = "no snapshot"
+    stats = sec["Statistics"]
+    return [f"would write {snapshots}, a statistics line every {stats['delta_time']:g} "
+            f"({stats['energy_file_name']}.txt, {stats['timestep_file_name']}.txt) in {sim.output_dir}/",
+            f"time-line: t = {sim.timeline.time_begin:g} to {sim.timeline.time_end:g}, "
+            f"dt in [{sec['TimeIntegration']['dt_min']:g}, {sec['TimeIntegration']['dt_max']:g}]"]
 
 
 def _write_json(path: Path, data: dict) -> None:

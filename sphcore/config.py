@@ -1,16 +1,18 @@
-"""Scene files: read a SWIFT-style YAML parameter file, validate it and fill in the defaults.
+"""Scene files: read a SWIFT parameter file, validate it and fill in the defaults.
 
-A scene is a YAML mapping of sections (``TimeIntegration``, ``SPH``, ``InitialConditions``, ...)
-to mappings of keys, with SWIFT's section and key names so that a SWIFT parameter file for a hydro
-test runs as it is. Everything is checked before a run starts, and every problem is reported as a
-one-line :class:`ConfigError` naming the file (or the override), section, key, bad value and what
-is allowed, e.g.::
+A scene is a SWIFT parameter file (read as SWIFT reads it: :mod:`sphcore.parameter_file`) of
+sections (``TimeIntegration``, ``SPH``, ``InitialConditions``, ...) with SWIFT's section and key
+names, so that a SWIFT parameter file for a hydro test runs as it is. Every value is text until
+the parameter that reads it gives it a type. Everything is checked before a run starts, and every
+problem is reported as a one-line :class:`ConfigError` naming the file and line (or the override),
+section, key, bad value and what is allowed, e.g.::
 
-    scene.yml: SPH:resolution_eta = 'abc': expected a finite number > 0
-    scene.yml: SPH: unknown key 'resolution_etta' (did you mean 'resolution_eta'?)
+    scene.yml:12: SPH:resolution_eta = 'abc': expected a finite number > 0
+    scene.yml:13: SPH: unknown key 'resolution_etta' (did you mean 'resolution_eta'?)
 
-Sections and keys of SWIFT that this package does not simulate or implement are accepted with a
-:class:`ConfigWarning`. The hydro scheme adds its own keys to ``SPH`` and the problem generator its
+Sections and keys of SWIFT that this package does not simulate or implement, and keys that no
+SWIFT module reads and are no near miss of a key used here, are accepted with a
+:class:`ConfigWarning` and listed in :attr:`Scene.unused` with the reason. The hydro scheme adds its own keys to ``SPH`` and the problem generator its
 own to ``InitialConditions``; both are found through lookup functions given by the caller, so this
 module knows nothing about the registries.
 """
@@ -21,12 +23,14 @@ import dataclasses
 import difflib
 import math
 import os
+import re
 import reprlib
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable
 
-import yaml
+from .parameter_file import (ParameterFileError, format_parameter_file, read_parameter_file,
+                             split_array)
 
 __all__ = [
     "REQUIRED",
@@ -72,24 +76,49 @@ _repr = reprlib.Repr()
 _repr.maxstring = _repr.maxother = 60
 
 
+# The number forms SWIFT's reader (C's scanf) takes: 7, -7, +7, 007, 1., .5, 1e-7, 2.5E+3, inf, nan
+_INT_TEXT = re.compile(r"[+-]?[0-9]+")
+_FLOAT_TEXT = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?|[+-]?(inf(inity)?|nan)",
+                         re.IGNORECASE)
+
+
 def _show(value: Any) -> str:
-    """Short one-line repr of a value for error messages."""
+    """Short one-line repr of a value for error messages; a number given as text shows as the
+    number it is (``1.5``, not ``'1.5'``)."""
+    if isinstance(value, str) and _FLOAT_TEXT.fullmatch(value.strip()):
+        return _repr.repr(value.strip())[1:-1]
     return _repr.repr(value)
 
 
-def _to_number(value: Any, kind: type) -> float | int:
-    """Convert ``value`` to a float or int, accepting numeric strings such as SWIFT's ``1e-7``.
+def _number_from_text(text: str) -> int | float:
+    """The int or float a value text holds, in SWIFT's number forms; ValueError otherwise."""
+    text = text.strip(" \t")
+    if _INT_TEXT.fullmatch(text):
+        return int(text)
+    if _FLOAT_TEXT.fullmatch(text):
+        return float(text)
+    raise ValueError("not a number")
 
-    PyYAML (YAML 1.1) reads ``1e-7`` as a string, because its float pattern needs a dot and a
-    signed exponent; SWIFT's parser reads it as a number, so we do too.
-    """
+
+def value_text(value: Any) -> str:
+    """A typed value as parameter-file text that reads back to the same value (floats exactly,
+    flags as SWIFT's 0/1)."""
+    if isinstance(value, bool):
+        return str(int(value))
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, tuple):
+        return "[" + ", ".join(value_text(item) for item in value) + "]"
+    return str(value)
+
+
+def _to_number(value: Any, kind: type) -> float | int:
+    """Convert ``value`` (a number, or its text in SWIFT's forms such as ``1e-7``) to a float or
+    int; an integer may be written as a float with no fraction (``1e3``)."""
     if isinstance(value, bool):
         raise ValueError("a boolean is not a number")
     if isinstance(value, str):
-        try:
-            value = int(value)
-        except ValueError:
-            value = float(value)
+        value = _number_from_text(value)
     if not isinstance(value, (int, float)):
         raise ValueError("not a number")
     if kind is float:
@@ -121,7 +150,8 @@ class ParamSpec:
 
     ``type`` is one of ``float``, ``int``, ``bool`` or ``str``. ``minimum``/``maximum`` bound
     numbers (inclusive unless ``exclusive_minimum``/``exclusive_maximum``), ``choices`` lists the
-    allowed values. A default of ``None`` means "optional, no value".
+    allowed values. A default of ``None`` means "optional, no value". With ``size``, the value is
+    SWIFT's array ``[a, b, ...]`` of that many items (a tuple), each checked as above.
     """
 
     name: str
@@ -133,6 +163,7 @@ class ParamSpec:
     maximum: float | None = None
     exclusive_minimum: bool = False
     exclusive_maximum: bool = False
+    size: int | None = None
 
     def __post_init__(self):
         if self.type not in _KINDS:
@@ -161,12 +192,22 @@ class ParamSpec:
             bounds.append(f"{'>' if self.exclusive_minimum else '>='} {self.minimum:g}")
         if self.maximum is not None:
             bounds.append(f"{'<' if self.exclusive_maximum else '<='} {self.maximum:g}")
-        return " ".join([_KINDS[self.type], " and ".join(bounds)]).strip()
+        one = " ".join([_KINDS[self.type], " and ".join(bounds)]).strip()
+        return one if self.size is None else f"an array of {self.size} items [a, b, ...], each {one}"
 
     def coerce(self, value: Any) -> Any:
         """Return ``value`` as this parameter's type; raise ValueError if it is not allowed."""
         if value is None and self.default is None:
             return None
+        if self.size is not None:
+            items = split_array(value) if isinstance(value, str) else value
+            if not isinstance(items, (list, tuple)) or len(items) != self.size:
+                raise ValueError(self.allowed())
+            try:
+                return tuple(dataclasses.replace(self, size=None, default=REQUIRED).coerce(item)
+                             for item in items)
+            except ValueError:
+                raise ValueError(self.allowed()) from None
         try:
             if self.type is bool:
                 value = _to_bool(value)
@@ -208,7 +249,8 @@ def _as_param_spec(obj: Any, dim: int | None = None) -> ParamSpec:
         choices=getattr(obj, "choices", None), minimum=getattr(obj, "minimum", None),
         maximum=getattr(obj, "maximum", None),
         exclusive_minimum=getattr(obj, "exclusive_minimum", False),
-        exclusive_maximum=getattr(obj, "exclusive_maximum", False))
+        exclusive_maximum=getattr(obj, "exclusive_maximum", False),
+        size=getattr(obj, "size", None))
 
 
 @dataclass(frozen=True)
@@ -244,6 +286,14 @@ _KERNELS = ("cubic_spline", "quartic_spline", "quintic_spline",
 _SWIFT_SCHEME_KEYS = frozenset({
     "viscosity_alpha", "viscosity_alpha_max", "viscosity_alpha_min", "viscosity_length",
     "diffusion_alpha", "diffusion_beta", "diffusion_alpha_max", "diffusion_alpha_min"})
+
+# SWIFT's InitialConditions flags for cosmological (GADGET) ICs: what they would do
+_COSMOLOGICAL_IC_FLAGS = {
+    "cleanup_h_factors": "remove GADGET's h-factors from the ICs' units",
+    "cleanup_velocity_factors": "remove GADGET's sqrt(a) factor from the velocities",
+    "cleanup_smoothing_lengths": "replace unusable smoothing lengths",
+    "generate_gas_in_ics": "split dark-matter particles into gas and dark matter",
+}
 
 SECTIONS: dict[str, Section] = {s.name: s for s in (
     Section("InternalUnitSystem", tuple(
@@ -300,10 +350,14 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
     Section("InitialConditions", (
         ParamSpec("periodic", bool, True, "periodic box"),
         _positive("smoothing_length_scaling", "factor applied to the ICs' smoothing lengths", 1.0),
+        ParamSpec("replicate", int, 1, "copies of the box along each axis", minimum=1),
+        ParamSpec("shift", float, (0.0, 0.0, 0.0), "added to every position (internal units)",
+                  size=3),
+        ParamSpec("remap_ids", bool, False, "number the particles 1..N in file order"),
+        *(ParamSpec(name, bool, False, f"{what} (refused: cosmological ICs)")
+          for name, what in _COSMOLOGICAL_IC_FLAGS.items()),
     ), ignored=frozenset(
-        {"generate_gas_in_ics", "cleanup_h_factors", "cleanup_velocity_factors",
-         "cleanup_smoothing_lengths", "stars_smoothing_length", "black_holes_smoothing_length",
-         "shift", "replicate", "remap_ids", "metadata_group_name"})),
+        {"stars_smoothing_length", "black_holes_smoothing_length", "metadata_group_name"})),
     Section("Scheme", (ParamSpec("name", str, None, "hydro scheme (--scheme wins)"),)),
     Section("Restarts", (
         ParamSpec("enable", bool, True, "write restart files"),
@@ -346,10 +400,9 @@ _TIMELINE_TICKS = 2 ** 57  # max_nr_timesteps (spec/time_integration.md section 
 def _did_you_mean(name: Any, candidates: Iterable[str], listed: Iterable[str], what: str) -> str:
     """'(did you mean 'x'?)' for a near miss among ``candidates`` (ignoring case), else the
     ``listed`` names."""
-    lower = {c.lower(): c for c in candidates}
-    close = difflib.get_close_matches(str(name).lower(), lower, n=1)
-    if close:
-        return f"(did you mean {lower[close[0]]!r}?)"
+    close = _near_miss(name, candidates)
+    if close is not None:
+        return f"(did you mean {close!r}?)"
     return f"({what}: {', '.join(listed)})"
 
 
@@ -359,67 +412,35 @@ def _lookup_message(exc: KeyError, name: str, what: str) -> str:
     return message if message and message != name else f"unknown {what}"
 
 
-def parse_override(text: str) -> tuple[str, str, Any]:
+def parse_override(text: str) -> tuple[str, str, str]:
     """Split ``Section:key=value`` (or SWIFT's ``-P Section:key:value``) into its three parts.
 
-    The value is read with ``yaml.safe_load``, so ``1``, ``0.5``, ``true`` and ``name`` get the
-    types they would have in the file.
+    The value is text, as in a parameter file: the parameter that reads it gives it its type.
     """
     section, sep, rest = str(text).partition(":")
     cut = min((i for i in (rest.find("="), rest.find(":")) if i >= 0), default=-1)
-    key, value_text = rest[:cut].strip(), rest[cut + 1:]
+    key, value = rest[:cut].strip(), rest[cut + 1:].strip(" \t")
     if not sep or cut < 0 or not section.strip() or not key:
         raise ConfigError(f"override {_show(text)}: expected Section:key=value "
                           "(or Section:key:value)")
-    try:
-        value = yaml.safe_load(value_text) if value_text.strip() else None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"override {_show(text)}: value is not valid YAML: "
-                          f"{' '.join(str(exc).split())}") from None
+    if not value:
+        raise ConfigError(f"override {_show(text)}: no value after the key")
     return section.strip(), key, value
 
 
-class _StrictLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses a key given twice in one mapping (SWIFT refuses too)."""
-
-
-def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode) -> dict:
-    seen = []
-    for key_node, _ in node.value:
-        if key_node.tag == "tag:yaml.org,2002:merge":
-            continue
-        key = loader.construct_object(key_node, deep=True)
-        if key in seen:
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {_show(key)}", key_node.start_mark)
-        seen.append(key)
-    return loader.construct_mapping(node, deep=True)
-
-
-_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-
-
-def _read_yaml(path: str) -> dict:
-    """The top-level mapping of a scene file; ConfigError if unreadable, malformed or empty."""
+def _read_scene_file(path: str) -> tuple[dict, dict]:
+    """The sections of a scene file and the line of each key; ConfigError if unreadable,
+    malformed or empty."""
     try:
-        with open(path, encoding="utf-8") as stream:
-            data = yaml.load(stream, Loader=_StrictLoader)
+        parsed = read_parameter_file(path)
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read: {exc}") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"{path}:{mark.line + 1}" if mark is not None else path
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise ConfigError(f"{where}: invalid YAML: {' '.join(problem.split())}") from None
-    except RecursionError:
-        raise ConfigError(f"{path}: invalid YAML: nested too deeply") from None
-    if data is None:
+    except ParameterFileError as exc:
+        raise ConfigError(str(exc)) from None
+    if not parsed.sections:
         raise ConfigError(f"{path}: empty file: expected sections such as TimeIntegration, "
                           "SPH and InitialConditions")
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: the top level must be a mapping of sections "
-                          f"(Section: {{key: value}}), not a {type(data).__name__}")
-    return data
+    return parsed.sections, parsed.lines
 
 
 @dataclass
@@ -428,13 +449,17 @@ class Scene:
 
     ``sections`` maps section -> key -> value, including the scheme's ``SPH`` keys, the
     generator's ``InitialConditions`` keys and ``Scheme:name`` (the resolved scheme).
-    ``warnings`` holds the messages about ignored SWIFT sections and keys.
+    ``warnings`` holds the messages about ignored SWIFT sections and keys; ``unused`` maps each
+    (section, key) the file or an override gave but the run does not read to (its text, the
+    reason); ``texts`` holds the text each used key was given as.
     """
 
     path: str
     sections: dict[str, dict[str, Any]]
     scheme_name: str
     warnings: list[str] = field(default_factory=list)
+    unused: dict[tuple[str, str], tuple[str, str]] = field(default_factory=dict)
+    texts: dict[tuple[str, str], str] = field(default_factory=dict)
 
     def get(self, section: str, key: str) -> Any:
         """The value of ``Section:key``."""
@@ -447,26 +472,70 @@ class Scene:
         """``{"Section:key": value}`` for every key (the snapshots' ``Parameters`` group)."""
         return {f"{s}:{k}": v for s, values in self.sections.items() for k, v in values.items()}
 
-    def to_yaml(self) -> str:
-        """The resolved scene as YAML; :func:`load_scene` reads it back to the same scene."""
-        return yaml.safe_dump(self.sections, sort_keys=False, default_flow_style=False)
+    def to_yaml(self, header: tuple[str, ...] = ()) -> str:
+        """SWIFT's ``used_parameters.yml``: every key the run reads, as the scene gave it or as
+        its default; :func:`load_scene` reads it back to the same sections."""
+        used = {section: {key: self.texts.get((section, key), value_text(value))
+                          for key, value in values.items() if value is not None}
+                for section, values in self.sections.items()}
+        return format_parameter_file("used parameter file", used, header=header)
+
+    def unused_yaml(self, header: tuple[str, ...] = ()) -> str:
+        """SWIFT's ``unused_parameters.yml``: every key given but not read, with the reason."""
+        sections: dict[str, dict[str, str]] = {}
+        for (section, key), (text, _) in self.unused.items():
+            sections.setdefault(section, {})[key] = text
+        reasons = {where: reason for where, (_, reason) in self.unused.items()}
+        return format_parameter_file("unused parameter file", sections, reasons, header)
 
 
 class _Sources:
-    """Where each value came from (the file or an override), to name it in error messages."""
+    """Where each value came from (the file and line, or an override), to name it in errors."""
 
-    def __init__(self, path: str):
+    def __init__(self, path: str, lines: dict[tuple[str, str | None], int]):
         self.path = path
+        self.lines = lines
         self.overrides: dict[tuple[str, str | None], str] = {}
 
     def __call__(self, section: str, key: str | None = None) -> str:
         """Where ``Section:key`` (or the section itself) came from."""
-        return self.overrides.get((section, key), self.path)
+        if (section, key) in self.overrides:
+            return self.overrides[(section, key)]
+        line = self.lines.get((section, key), self.lines.get((section, None)))
+        return f"{self.path}:{line}" if line is not None else self.path
 
     def section(self, section: str) -> str:
         """Where a section's values as a whole came from (for checks across keys)."""
         touched = any(name == section for name, _ in self.overrides)
-        return f"{self.path} with overrides" if touched else self.path
+        return f"{self.path} with overrides" if touched else self(section)
+
+
+class _Unused:
+    """The keys a scene gives that the run does not read, with the reason, and the warnings."""
+
+    NOT_SIMULATED = "SWIFT module not simulated here"
+    NOT_IMPLEMENTED = "SWIFT parameter not implemented here"
+    NOT_READ = "read by no SWIFT module"
+
+    def __init__(self, sources: _Sources):
+        self.sources = sources
+        self.keys: dict[tuple[str, str], tuple[str, str]] = {}
+        self.messages: list[str] = []
+
+    def section(self, name: str, values: Any) -> None:
+        """A whole section of a SWIFT module that is not simulated."""
+        self.messages.append(f"{self.sources(name)}: section {name!r} belongs to a SWIFT module "
+                             "this package does not simulate; ignored")
+        for key, value in (values.items() if isinstance(values, dict) else ()):
+            self.keys[(name, key)] = (str(value), self.NOT_SIMULATED)
+
+    def key(self, section: str, key: str, value: Any, reason: str) -> None:
+        """One key that is not read."""
+        what = {self.NOT_IMPLEMENTED: "SWIFT parameter not implemented here",
+                self.NOT_READ: "no SWIFT module reads this key"}[reason]
+        self.messages.append(f"{self.sources(section, key)}: {section}:{key} = {_show(value)}: "
+                             f"{what}; ignored")
+        self.keys[(section, key)] = (str(value), reason)
 
 
 def _apply_overrides(raw: dict, overrides: Iterable[str], sources: _Sources) -> None:
@@ -483,7 +552,7 @@ def _apply_overrides(raw: dict, overrides: Iterable[str], sources: _Sources) -> 
             sources.overrides[(section, key)] = where
 
 
-def _check_section_names(raw: dict, sources: _Sources, messages: list[str],
+def _check_section_names(raw: dict, sources: _Sources, unused: _Unused,
                          optional: Iterable[str] = ()) -> None:
     """Error for an unknown section, warning for a SWIFT section not simulated here."""
     known = [*SECTIONS, *optional]
@@ -491,8 +560,7 @@ def _check_section_names(raw: dict, sources: _Sources, messages: list[str],
         if name in known:
             continue
         if name in SWIFT_UNSIMULATED_SECTIONS:
-            messages.append(f"{sources(name)}: section {name!r} belongs to a SWIFT module this "
-                            "package does not simulate; ignored")
+            unused.section(name, raw[name])
             continue
         hint = _did_you_mean(name, [*known, *SWIFT_UNSIMULATED_SECTIONS], known,
                              "sections used here")
@@ -519,16 +587,26 @@ def _coerce(spec: ParamSpec, section: str, value: Any, sources: _Sources) -> Any
                           f"{_show(value)}: expected {exc}") from None
 
 
-def _validate(schema: Section, values: dict, sources: _Sources, messages: list[str]) -> dict:
-    """Typed values of one section with defaults filled; warnings for ignored SWIFT keys."""
+def _near_miss(name: str, candidates: Iterable[str]) -> str | None:
+    """The candidate ``name`` is probably a misspelling of (ignoring case), or None."""
+    lower = {c.lower(): c for c in candidates}
+    close = difflib.get_close_matches(str(name).lower(), lower, n=1)
+    return lower[close[0]] if close else None
+
+
+def _validate(schema: Section, values: dict, sources: _Sources, unused: _Unused) -> dict:
+    """Typed values of one section with defaults filled. A key that is not a parameter here is
+    an error when it is a near miss of one ("did you mean"), else noted as unused."""
     specs = {p.name: p for p in schema.params}
     for key, value in values.items():
         if key in schema.ignored:
-            messages.append(f"{sources(schema.name, key)}: {schema.name}:{key} = {_show(value)}: "
-                            "SWIFT parameter not implemented here; ignored")
+            unused.key(schema.name, key, value, _Unused.NOT_IMPLEMENTED)
         elif key not in specs:
-            raise ConfigError(f"{sources(schema.name, key)}: {schema.name}: unknown key "
-                              f"{_show(key)} {_did_you_mean(key, specs, specs, 'allowed keys')}")
+            close = _near_miss(key, specs)
+            if close is not None:
+                raise ConfigError(f"{sources(schema.name, key)}: {schema.name}: unknown key "
+                                  f"{_show(key)} (did you mean {close!r}?)")
+            unused.key(schema.name, key, value, _Unused.NOT_READ)
     result = {}
     for spec in schema.params:
         if spec.name in values:
@@ -545,7 +623,8 @@ def _validate(schema: Section, values: dict, sources: _Sources, messages: list[s
 def _resolve_scheme(raw: dict, scheme: str | None, default_scheme: str,
                     scheme_lookup: Callable[[str], Any], sources: _Sources) -> tuple[str, Any]:
     """The scheme name (``--scheme`` > ``Scheme:name`` > default) and the looked-up scheme."""
-    given = _validate(SECTIONS["Scheme"], _section_values(raw, "Scheme", sources), sources, [])
+    given = _validate(SECTIONS["Scheme"], _section_values(raw, "Scheme", sources), sources,
+                      _Unused(sources))
     if scheme is not None:
         name, where, note = scheme, "--scheme", ""
     elif given["name"] is not None:
@@ -612,7 +691,17 @@ def _check_sph(v: dict) -> str | None:
     return None
 
 
-_CHECKS = {"TimeIntegration": _check_time_integration, "SPH": _check_sph}
+def _check_initial_conditions(v: dict) -> str | None:
+    """SWIFT's flags for cosmological ICs are refused: this package runs no cosmology."""
+    for name, what in _COSMOLOGICAL_IC_FLAGS.items():
+        if v.get(name):
+            return (f"{name} = 1 ({what}) is for cosmological ICs, which this package does not "
+                    f"run; set it to 0 or remove it")
+    return None
+
+
+_CHECKS = {"TimeIntegration": _check_time_integration, "SPH": _check_sph,
+           "InitialConditions": _check_initial_conditions}
 
 
 def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: str | None = None,
@@ -632,14 +721,14 @@ def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: s
     kept in ``Scene.warnings`` and emitted as :class:`ConfigWarning`.
     """
     path = os.fspath(path)
-    sources = _Sources(path)
-    raw = _read_yaml(path)
+    raw, lines = _read_scene_file(path)
+    sources = _Sources(path, lines)
     _apply_overrides(raw, overrides, sources)
-    messages: list[str] = []
+    unused = _Unused(sources)
     if optional_sections is None:
         from .effects import effect_sections
         optional_sections = effect_sections()
-    _check_section_names(raw, sources, messages, optional_sections)
+    _check_section_names(raw, sources, unused, optional_sections)
 
     scheme_name, scheme_obj = _resolve_scheme(raw, scheme, default_scheme, scheme_lookup, sources)
     ic_schema, dimensions = _initial_conditions_schema(raw, problem_lookup, sources)
@@ -649,13 +738,16 @@ def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: s
         if name in raw:
             schemas[name] = Section(name, tuple(_as_param_spec(p) for p in params))
 
-    sections = {}
+    sections, texts = {}, {}
     for name, schema in schemas.items():
-        sections[name] = _validate(schema, _section_values(raw, name, sources), sources, messages)
+        given = _section_values(raw, name, sources)
+        sections[name] = _validate(schema, given, sources, unused)
+        texts.update({(name, key): value for key, value in given.items()
+                      if key in sections[name] and isinstance(value, str)})
         problem = _CHECKS[name](sections[name]) if name in _CHECKS else None
         if problem:
             raise ConfigError(f"{sources.section(name)}: {name}: {problem}")
-    sections["Scheme"]["name"] = scheme_name
+    sections["Scheme"]["name"] = texts[("Scheme", "name")] = scheme_name
 
     ic = sections["InitialConditions"]
     if dimensions is not None and ic["dimension"] not in dimensions:
@@ -663,6 +755,7 @@ def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: s
                           f"InitialConditions:dimension = {ic['dimension']}: generator "
                           f"{ic['generator']!r} supports {', '.join(map(str, dimensions))}")
 
-    for message in messages:
+    for message in unused.messages:
         warnings.warn(message, ConfigWarning, stacklevel=2)
-    return Scene(path=path, sections=sections, scheme_name=scheme_name, warnings=messages)
+    return Scene(path=path, sections=sections, scheme_name=scheme_name, warnings=unused.messages,
+                 unused=unused.keys, texts=texts)

@@ -3,6 +3,8 @@
 Reads ``Header`` (BoxSize, Dimension, Flag_Entropy_ICs, NumPart_Total, MassTable), ``PartType0``
 (Coordinates, Velocities, Masses or MassTable[0], SmoothingLength(s), InternalEnergy/InternalEnergies,
 ParticleIDs) and the optional ``Units`` group, converting to the run's internal units as SWIFT does.
+With ``Flag_Entropy_ICs`` set, ``InternalEnergy`` holds entropies (SWIFT reads the same dataset), and
+the ICs say so (``InitialConditions.entropy``).
 Every failure is one :class:`InitialConditionsError` line naming the file, the dataset or attribute, and
 the fix.
 """
@@ -14,6 +16,7 @@ import h5py
 import numpy as np
 
 from .fields import DIMENSIONLESS, LENGTH, MASS, SPECIFIC_ENERGY, VELOCITY
+from .ic_options import wrap_periodic
 from .initial_conditions import InitialConditions, InitialConditionsError
 from .snapshot import open_atomic
 from .units import UnitSystem
@@ -32,7 +35,8 @@ _GADGET_TYPE_COUNT = 6
 
 def read_ic_file(path, *, dim: int | None = None, periodic=True, units: UnitSystem | None = None,
                  smoothing_length_scaling: float = 1.0, part: tuple[int, int] = (0, 1)) -> InitialConditions:
-    """Read and validate gas initial conditions.
+    """Read and validate gas initial conditions; positions along periodic axes are wrapped into the
+    box, as SWIFT does.
 
     dim                       run dimension; ``None`` takes Header/Dimension (default 3)
     periodic                  bool or per-axis bools (unused axes are forced open)
@@ -55,6 +59,7 @@ def read_ic_file(path, *, dim: int | None = None, periodic=True, units: UnitSyst
             ics = _read(f, src, dim, periodic, units, smoothing_length_scaling, part)
     except OSError as err:
         raise InitialConditionsError(f"{src}: cannot be read as HDF5 ({err})") from None
+    wrap_periodic(ics)
     ics.validate()
     return ics
 
@@ -130,10 +135,7 @@ def _read(f, src, dim, periodic, units, h_scaling, part=(0, 1)) -> InitialCondit
                                      f"fix the file or the run's dimension")
     dim = dim or file_dim or 3
 
-    if "Flag_Entropy_ICs" in header and _header_int(header, "Flag_Entropy_ICs", src):
-        raise InitialConditionsError(f"{src}: entropy ICs are not supported yet ('Header/Flag_Entropy_ICs' "
-                                     f"is 1); store specific internal energies in PartType0/InternalEnergy "
-                                     f"and set the flag to 0")
+    entropy = "Flag_Entropy_ICs" in header and bool(_header_int(header, "Flag_Entropy_ICs", src))
     if "NumFilesPerSnapshot" in header and _header_int(header, "NumFilesPerSnapshot", src) > 1:
         raise InitialConditionsError(f"{src}: ICs split over several files are not supported "
                                      f"('Header/NumFilesPerSnapshot' > 1); merge them into one file")
@@ -177,6 +179,11 @@ def _read(f, src, dim, periodic, units, h_scaling, part=(0, 1)) -> InitialCondit
             file_units = UnitSystem.from_swift_attributes(f["Units"].attrs, src)
         except ValueError as err:
             raise InitialConditionsError(str(err)) from None
+        same = all(np.isclose(file_units.cgs_factor({s: 1}), units.cgs_factor({s: 1}), rtol=1e-12, atol=0)
+                   for s in ("M", "L", "t"))
+        if entropy and not same:
+            raise InitialConditionsError(f"{src}: entropy ICs ('Header/Flag_Entropy_ICs' = 1) in units other than "
+                                         f"the run's InternalUnitSystem; write them in the run's units")
         for field, (_, exponents) in _DATASETS.items():
             if exponents:
                 data[field] = data[field] * (file_units.cgs_factor(exponents) / units.cgs_factor(exponents))
@@ -184,7 +191,7 @@ def _read(f, src, dim, periodic, units, h_scaling, part=(0, 1)) -> InitialCondit
 
     per = np.zeros(3, dtype=bool)
     per[:dim] = np.broadcast_to(np.ravel(np.asarray(periodic, dtype=bool))[:dim], (dim,))
-    return InitialConditions(box_size=box, periodic=per, dim=dim, source=src, **data)
+    return InitialConditions(box_size=box, periodic=per, dim=dim, source=src, entropy=entropy, **data)
 
 
 def _dataset(dset, name: str, n: int, vector: bool, src: str, rows: slice) -> np.ndarray:

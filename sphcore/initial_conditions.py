@@ -17,6 +17,8 @@ class InitialConditions:
     x (N,3) positions, v (N,3) velocities, m (N,) masses, u (N,) specific internal energies,
     h (N,) initial smoothing-length guesses (SWIFT convention, h not H), ids (N,) int64,
     box_size (3,), periodic (3,) bools, dim 1/2/3, source: where they came from (for messages).
+    entropy: u holds entropies A instead (SWIFT's Flag_Entropy_ICs); the run converts them to
+    u = A rho^(gamma - 1) / (gamma - 1) once the densities are known.
     """
 
     x: np.ndarray
@@ -29,6 +31,7 @@ class InitialConditions:
     periodic: np.ndarray
     dim: int
     source: str = "initial conditions"
+    entropy: bool = False
 
     @property
     def n(self) -> int:

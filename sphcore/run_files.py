@@ -203,13 +203,19 @@ def _resume(path, step: int):
     with open(path, encoding="utf-8") as f:
         lines = f.readlines()
     kept = [line for line in lines if line.startswith("#") or not line.strip() or int(line.split()[0]) <= step]
-    tmp = f"{path}.tmp"
+    write_text_atomic(path, "".join(kept))
+    return open(path, "a", buffering=1, encoding="utf-8")
+
+
+def write_text_atomic(path, text: str) -> None:
+    """Write ``text`` to a temporary name beside ``path``, fsync it and rename it to ``path``, so
+    no half-written file ever carries the name."""
+    tmp = f"{os.fspath(path)}.tmp"
     with open(tmp, "w", encoding="utf-8") as f:
-        f.writelines(kept)
+        f.write(text)
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
-    return open(path, "a", buffering=1, encoding="utf-8")
 
 
 def _open_new(path, overwrite: bool):

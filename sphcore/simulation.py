@@ -20,11 +20,13 @@ from . import problems
 from .domain import SerialDomain
 from .effects import effect_classes
 from .ic_file import read_ic_file, share
+from .ic_options import apply_ic_options
 from .kernels import KernelFunction
 from .particles import ParticleSet
+from .provenance import provenance_lines
 from .restart import read_restart, restart_paths, write_restart
 from .run_errors import RunError
-from .run_files import StatisticsFile, TimestepsFile, compute_statistics
+from .run_files import StatisticsFile, TimestepsFile, compute_statistics, write_text_atomic
 from .scheme import get_scheme
 from .snapshot import snapshot_name, write_snapshot
 from .timeline import MAX_NR_TIMESTEPS, TimeLine, constrain_bins, dti_of_bin, max_active_bin
@@ -37,26 +39,32 @@ RESORT_DRIFT_FRACTION = 0.5
 
 
 def load_initial_conditions(scene, units: UnitSystem, domain=None):
-    """ICs from the scene's generator or its SWIFT/GADGET file, validated; with an MPI `domain`,
-    this rank's contiguous share of them (a file is read only where this rank's share lies)."""
+    """ICs from the scene's generator or its SWIFT/GADGET file with SWIFT's InitialConditions
+    options applied (sphcore.ic_options), validated; with an MPI `domain`, this rank's contiguous
+    share of them (a file is read only where this rank's share lies, unless the options renumber
+    or copy the particles, which needs all of them)."""
     domain = domain or SerialDomain()
     ic = scene.sections["InitialConditions"]
     sph = scene.sections["SPH"]
-    if ic.get("generator"):
+    generated = bool(ic.get("generator"))
+    whole = generated or ic["remap_ids"] or ic["replicate"] > 1
+    if generated:
         module = problems.get_problem(ic["generator"])
         params = {p.name: ic[p.name] for p in module.PARAMETERS if p.name in ic}
         ics = module.generate(ic["dimension"], gamma=sph["adiabatic_index"], eta=sph["resolution_eta"], **params)
-        if domain.size > 1:
-            mine = share(ics.n, domain.part())
-            for name in ("x", "v", "m", "u", "h", "ids"):
-                setattr(ics, name, getattr(ics, name)[mine])
     else:
         path = Path(ic["file_name"])
         if not path.is_absolute() and not path.exists():
             beside = Path(scene.path).parent / path
             path = beside if beside.exists() else path
         ics = read_ic_file(path, periodic=ic["periodic"], units=units,
-                           smoothing_length_scaling=ic["smoothing_length_scaling"], part=domain.part())
+                           smoothing_length_scaling=ic["smoothing_length_scaling"],
+                           part=(0, 1) if whole else domain.part())
+    apply_ic_options(ics, ic)
+    if whole and domain.size > 1:
+        mine = share(ics.n, domain.part())
+        for name in ("x", "v", "m", "u", "h", "ids"):
+            setattr(ics, name, getattr(ics, name)[mine])
     domain.validate(ics)
     return ics
 
@@ -183,6 +191,24 @@ class Simulation:
                  "Thermal variable": self.scheme.thermodynamic_variable}
         attrs.update({f"{k}": v for k, v in self.hydro.params.items()})
         return attrs
+
+    def write_parameter_files(self) -> list[Path]:
+        """SWIFT's ``used_parameters.yml`` (every key the run reads, defaults filled in) and
+        ``unused_parameters.yml`` (keys given but not read, with the reason) in the output folder;
+        the first given back to ``sph run`` runs the same simulation."""
+        header = provenance_lines()
+        self.output_dir.mkdir(parents=True, exist_ok=True)
+        paths = []
+        for name, text in (("used_parameters.yml", self.scene.to_yaml(header)),
+                           ("unused_parameters.yml", self.scene.unused_yaml(header))):
+            write_text_atomic(self.output_dir / name, text)
+            paths.append(self.output_dir / name)
+        return paths
+
+    def snapshot_times(self) -> list[float]:
+        """The times of the snapshots a run from the start writes (internal units)."""
+        snap, tl = self.scene.sections["Snapshots"], self.timeline
+        return _schedule(snap["time_first"], snap["delta_time"], tl.time_begin, tl.time_end)
 
     def statistics(self) -> dict:
         """Conserved quantities for statistics.txt, with the effects' columns (E_pot, E_rad)."""
@@ -391,6 +417,8 @@ class Simulation:
         self.synchronised = 0
         self._sort_and_build_tree()
         active = self.all_active
+        if self.ics.entropy:
+            self._entropy_to_energy(active)
         self.domain.loops(self, active, ("density", "convert") + (("density",) if self.scheme.extra_init_density else ()))
         self._hydro_loops(active)
         self._after_force(active)
@@ -402,6 +430,16 @@ class Simulation:
         if self.invariants is not None:
             self.invariants.start(self)
             self.invariants.check(self)
+
+    def _entropy_to_energy(self, active):
+        """SWIFT's entropy ICs: u = A rho^(gamma - 1) / (gamma - 1) from the ICs' entropies A and
+        the first densities (which do not depend on u)."""
+        if self.domain.size > 1:
+            raise RunError("entropy ICs ('Header/Flag_Entropy_ICs' = 1) are read on one process only; "
+                           "run without MPI or convert them to internal energies")
+        self.domain.loops(self, active, ("density",))
+        p = self.particles
+        p.u[:] = p.u * p.rho ** (self.gamma - 1.0) / (self.gamma - 1.0)
 
     def next_step_end(self) -> int:
         """ti_end_min: the earliest end of any particle's current step."""
@@ -535,8 +573,7 @@ class Simulation:
             self.restore()
             resume_step = self.step
         else:
-            self.out_times = _schedule(sec["Snapshots"]["time_first"], sec["Snapshots"]["delta_time"],
-                                       tl.time_begin, tl.time_end)
+            self.out_times = self.snapshot_times()
             self.stat_times = _schedule(stats_cfg["time_first"], stats_cfg["delta_time"], tl.time_begin, tl.time_end)
             resume_step = None
         if root:
@@ -549,6 +586,7 @@ class Simulation:
                 info["Number of MPI ranks"] = domain.size
             steps_file = TimestepsFile(self.output_dir / f"{stats_cfg['timestep_file_name']}.txt", info=info,
                                        overwrite=self.overwrite, resume_step=resume_step)
+            self.write_parameter_files()
         else:
             stats_file = steps_file = _NoFile()
         if domain.comm is not None:

@@ -21,7 +21,8 @@ def test_run_plot_and_no_overwrite(tmp_path, capsys):
             "--set", "InitialConditions:resolution=200"]
     assert main(args) == 0
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["sodShock_0000.hdf5", "sodShock_0001.hdf5", "statistics.txt", "timesteps.txt"]
+    assert names == ["sodShock_0000.hdf5", "sodShock_0001.hdf5", "statistics.txt", "timesteps.txt",
+                     "unused_parameters.yml", "used_parameters.yml"]
     before = (out / "sodShock_0001.hdf5").stat().st_mtime_ns
     assert main(args) == 2
     assert "--overwrite" in capsys.readouterr().err

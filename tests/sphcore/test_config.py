@@ -5,6 +5,7 @@ loader's contract with them (``scheme_lookup`` / ``problem_lookup``).
 """
 
 import dataclasses
+from pathlib import Path
 import re
 import types
 import warnings
@@ -88,7 +89,7 @@ GOOD = {
     "InitialConditions": {"generator": "sod_shock", "num_on_side": 16},
 }
 
-# A SWIFT hydro-test parameter file, as SWIFT users write it (1e-7 is a string to PyYAML).
+# A SWIFT hydro-test parameter file, as SWIFT users write it.
 SWIFT_SOD = """\
 InternalUnitSystem:
   UnitMass_in_cgs:     1   # Grams
@@ -177,13 +178,17 @@ def test_good_scene_resolves_with_defaults(write):
     assert type(sph["max_ghost_iterations"]) is int
     assert scene.sections["InitialConditions"] == {
         "generator": "sod_shock", "dimension": 3, "periodic": True,
-        "smoothing_length_scaling": 1.0, "num_on_side": 16, "rho_left": 1.0}
+        "smoothing_length_scaling": 1.0, "replicate": 1, "shift": (0.0, 0.0, 0.0),
+        "remap_ids": False, "cleanup_h_factors": False, "cleanup_velocity_factors": False,
+        "cleanup_smoothing_lengths": False, "generate_gas_in_ics": False,
+        "num_on_side": 16, "rho_left": 1.0}
     assert scene.warnings == []
 
 
 def test_swift_parameter_file_runs_with_warnings(write):
-    """SWIFT's SodShock_3D parameter file loads as it is: '1e-7' (a string to PyYAML) is a number,
-    'periodic: 1' a bool; EAGLE sections and Snapshots:compression give warnings, not errors."""
+    """SWIFT's SodShock_3D parameter file loads as it is: '1e-7' is a number, 'periodic: 1' a
+    bool; EAGLE sections and Snapshots:compression give warnings (with the line), not errors, and
+    every key they hold is listed as unused with the reason."""
     path = write(SWIFT_SOD)
     with pytest.warns(ConfigWarning) as record:
         scene = load_scene(path, scheme_lookup=scheme_lookup, problem_lookup=problem_lookup)
@@ -196,15 +201,19 @@ def test_swift_parameter_file_runs_with_warnings(write):
     assert len(scene.warnings) == 3
     assert [str(w.message) for w in record] == scene.warnings
     assert any("'EAGLECooling'" in w and "does not simulate" in w for w in scene.warnings)
-    assert f"{path}: Snapshots:compression = 1: SWIFT parameter not implemented here; ignored" \
+    assert f"{path}:16: Snapshots:compression = 1: SWIFT parameter not implemented here; ignored" \
         in scene.warnings
+    assert scene.unused == {
+        ("Snapshots", "compression"): ("1", "SWIFT parameter not implemented here"),
+        ("EAGLEChemistry", "init_abundance_metal"): ("0.014", "SWIFT module not simulated here"),
+        ("EAGLECooling", "dir_name"): ("./coolingtables/", "SWIFT module not simulated here")}
 
 
 @pytest.mark.parametrize("section", sorted(SWIFT_UNSIMULATED_SECTIONS))
 def test_every_unsimulated_swift_section_is_a_warning(write, section):
     """Each SWIFT module section we do not simulate is accepted with one warning, whatever it
     holds, and is left out of the resolved scene."""
-    scene = load(write(scene_text({section: {"anything": [1, 2], "nested": {"a": 1}}})))
+    scene = load(write(scene_text({section: {"anything": "[1, 2]", "other": "text"}})))
     assert len(scene.warnings) == 1 and repr(section) in scene.warnings[0]
     assert section not in scene.sections
 
@@ -223,7 +232,7 @@ def test_swift_sph_keys_of_other_schemes_are_ignored_with_a_warning(write):
 @pytest.mark.parametrize("text, value", [
     ("1e-7", 1e-7), ("1E+3", 1e3), ("2", 2.0), ("0.5", 0.5), ("'3e2'", 300.0)])
 def test_numbers_as_swift_writes_them(write, text, value):
-    """Floats may be written as ints or as exponent strings PyYAML does not read as numbers."""
+    """Floats may be written as ints, with exponents and in quotes, as SWIFT reads them."""
     path = write(scene_text().replace("resolution_eta: 1.2348", f"resolution_eta: {text}"))
     eta = load(path).get("SPH", "resolution_eta")
     assert eta == value and type(eta) is float
@@ -250,7 +259,7 @@ def test_ints_accept_integral_floats_and_strings(write):
 
 def test_overrides_in_both_forms(write):
     """--set Section:key=value and SWIFT's -P Section:key:value both override the file, with the
-    value typed by YAML, and may set a key the file does not have."""
+    value text typed by the parameter that reads it, and may set a key the file does not have."""
     scene = load(write(scene_text()), ["SPH:CFL_condition=0.2", "TimeIntegration:dt_max:0.001",
                                        "SPH:kernel=wendland_c2", "Snapshots:time_first = 0.1",
                                        "InitialConditions:periodic=0"])
@@ -268,21 +277,21 @@ def test_override_creates_a_missing_section(write):
 
 
 @pytest.mark.parametrize("text, expected", [
-    ("SPH:resolution_eta=1.2", ("SPH", "resolution_eta", 1.2)),
-    ("SPH:resolution_eta:1.2", ("SPH", "resolution_eta", 1.2)),
+    ("SPH:resolution_eta=1.2", ("SPH", "resolution_eta", "1.2")),
+    ("SPH:resolution_eta:1.2", ("SPH", "resolution_eta", "1.2")),
     ("Snapshots:basename=out", ("Snapshots", "basename", "out")),
     ("InitialConditions:file_name:C:/ics/a.hdf5",
      ("InitialConditions", "file_name", "C:/ics/a.hdf5")),
     ("Scheme:name=sphenix", ("Scheme", "name", "sphenix")),
-    ("InitialConditions:periodic=true", ("InitialConditions", "periodic", True)),
-    ("SPH:kernel=", ("SPH", "kernel", None)),
+    ("InitialConditions:periodic=true", ("InitialConditions", "periodic", "true")),
+    ("SPH:resolution_eta = 1.2\t", ("SPH", "resolution_eta", "1.2")),
 ])
 def test_parse_override(text, expected):
-    """parse_override splits at the first ':' and then the first '=' or ':'; the value is YAML."""
+    """parse_override splits at the first ':' and then the first '=' or ':'; the value is text."""
     assert parse_override(text) == expected
 
 
-@pytest.mark.parametrize("text", ["SPH", "SPH:resolution_eta", ":key=1", "SPH:=1", "SPH:a=[1"])
+@pytest.mark.parametrize("text", ["SPH", "SPH:resolution_eta", ":key=1", "SPH:=1", "SPH:kernel="])
 def test_parse_override_rejects_malformed(text):
     """A malformed override is a ConfigError that names it and the expected form."""
     with pytest.raises(ConfigError, match="override"):
@@ -338,14 +347,22 @@ def test_flat_and_round_trip(write, tmp_path):
 # the catalogue of bad scenes: each gives its own error
 
 BAD_TEXT = [  # (id, file text, expected message after the path)
-    ("malformed-yaml", "SPH:\n  resolution_eta: 1.2\n  CFL_condition: a: b\n",
-     r":3: invalid YAML: mapping values are not allowed here"),
-    ("unclosed-bracket", "SPH: [1, 2\nTimeIntegration: {}\n", r":\d+: invalid YAML: "),
+    ("line-without-colon", "SPH:\n  resolution_eta: 1.2\n  CFL_condition 0.1\n",
+     r":3: invalid line 'CFL_condition 0.1': expected 'Section:' or an indented 'key: value'$"),
+    ("section-as-value", "InitialConditions: [1, 2\nTimeIntegration: {}\n",
+     r":1: InitialConditions = '\[1, 2': expected a mapping of key: value$"),
     ("duplicate-key", "SPH:\n  resolution_eta: 1.2\n  resolution_eta: 1.3\n",
-     r":3: invalid YAML: duplicate key 'resolution_eta'"),
-    ("list-at-top", "- SPH\n- TimeIntegration\n",
-     r": the top level must be a mapping .* not a list"),
-    ("scalar-at-top", "just text\n", r": the top level must be a mapping .* not a str"),
+     r":3: duplicate key 'SPH:resolution_eta' \(first at line 2\)$"),
+    ("duplicate-key-tab", "SPH:\n  resolution_eta: 1.2\n  resolution_eta:\t1.3\n",
+     r":3: duplicate key 'SPH:resolution_eta'"),
+    ("duplicate-section", "SPH:\n  resolution_eta: 1.2\nTimeIntegration:\n  dt_min: 1\n"
+     "SPH:\n  CFL_condition: 0.1\n", r":5: section 'SPH' is given twice \(first at line 1\)$"),
+    ("key-without-value", "SPH:\n  resolution_eta:\n", r":2: SPH:resolution_eta has no value"),
+    ("uneven-indentation", "SPH:\n  resolution_eta: 1.2\n    CFL_condition: 0.1\n",
+     r":3: 'CFL_condition' is indented by 4 characters, the keys above it in SPH by 2$"),
+    ("indented-outside-section", "  resolution_eta: 1.2\n", r":1: indented line .* outside a section"),
+    ("list-at-top", "- SPH\n- TimeIntegration\n", r":1: invalid line '- SPH'"),
+    ("scalar-at-top", "just text\n", r":1: invalid line 'just text'"),
     ("empty-file", "", r": empty file"),
     ("comments-only", "# nothing here\n", r": empty file"),
 ]
@@ -359,24 +376,22 @@ BAD_PATCH = [  # (id, patch of GOOD, expected message after the path)
      r": unknown section 'Wibble' \(sections used here: InternalUnitSystem, .*Scheme, Restarts, Cooling, Feedback, ExternalPotential\)"),
     ("unknown-key-near-miss", {"SPH:resolution_etta": 1.2},
      r": SPH: unknown key 'resolution_etta' \(did you mean 'resolution_eta'\?\)"),
-    ("unknown-key-far", {"SPH:zzz": 1},
-     r": SPH: unknown key 'zzz' \(allowed keys: resolution_eta, "),
     ("section-not-mapping", {"SPH": 3}, r": SPH = 3: expected a mapping of key: value"),
     ("wrong-type-number", {"SPH:resolution_eta": "abc"},
      r": SPH:resolution_eta = 'abc': expected a finite number > 0$"),
-    ("wrong-type-nan", {"SPH:resolution_eta": float("nan")},
+    ("wrong-type-nan", {"SPH:resolution_eta": "nan"},
      r": SPH:resolution_eta = nan: expected a finite number > 0$"),
-    ("wrong-type-list", {"TimeIntegration:time_end": [1, 2]},
-     r": TimeIntegration:time_end = \[1, 2\]: expected a finite number$"),
+    ("wrong-type-list", {"TimeIntegration:time_end": "[1, 2]"},
+     r": TimeIntegration:time_end = '\[1, 2\]': expected a finite number$"),
     ("wrong-type-bool-as-number", {"SPH:CFL_condition": True},
-     r": SPH:CFL_condition = True: expected a finite number > 0 and < 1$"),
+     r": SPH:CFL_condition = 'true': expected a finite number > 0 and < 1$"),
+    ("wrong-type-int-as-float-text", {"SPH:max_ghost_iterations": "3O"},
+     r": SPH:max_ghost_iterations = '3O': expected an integer > 10$"),
     ("wrong-type-bool", {"InitialConditions:periodic": 2},
      r": InitialConditions:periodic = 2: expected a boolean \(0, 1, true or false\)$"),
-    ("wrong-type-string", {"Snapshots:basename": 12},
-     r": Snapshots:basename = 12: expected a string$"),
     ("wrong-type-int", {"SPH:max_ghost_iterations": 30.5},
      r": SPH:max_ghost_iterations = 30.5: expected an integer > 10$"),
-    ("null-value", {"SPH:CFL_condition": None}, r": SPH:CFL_condition = None: expected"),
+    ("null-value", {"SPH:CFL_condition": None}, r": SPH:CFL_condition = 'null': expected"),
     ("out-of-range-cfl", {"SPH:CFL_condition": 1.5},
      r": SPH:CFL_condition = 1.5: expected a finite number > 0 and < 1$"),
     ("out-of-range-ghost-iterations", {"SPH:max_ghost_iterations": 10},
@@ -396,16 +411,14 @@ BAD_PATCH = [  # (id, patch of GOOD, expected message after the path)
      r": InitialConditions: give exactly one of 'file_name' .* or 'generator' .*; found both"),
     ("neither-file-nor-generator", {"InitialConditions:generator": DELETE},
      r": InitialConditions: give exactly one of .*; found neither"),
-    ("dimension-with-file", {"InitialConditions": {"file_name": "a.hdf5", "dimension": 3}},
-     r": InitialConditions: unknown key 'dimension'"),
     ("unknown-scheme", {"Scheme": {"name": "sphenx"}},
      r": Scheme:name = 'sphenx': unknown scheme 'sphenx' \(known: traditional, sphenix\)"),
     ("unknown-scheme-key", {"Scheme": {"nmae": "sphenix"}},
      r": Scheme: unknown key 'nmae' \(did you mean 'name'\?\)"),
     ("unknown-generator", {"InitialConditions:generator": "sod_shok"},
      r": InitialConditions:generator = 'sod_shok': unknown generator 'sod_shok' \(known: "),
-    ("generator-not-a-string", {"InitialConditions:generator": 3},
-     r": InitialConditions:generator = 3: expected a string$"),
+    ("generator-a-number", {"InitialConditions:generator": 3},
+     r": InitialConditions:generator = '3': unknown generator '3'"),
     ("unknown-kernel", {"SPH:kernel": "gaussian"},
      r": SPH:kernel = 'gaussian': expected one of 'cubic_spline', 'quartic_spline', "),
     ("dimension-not-in-generator", {"InitialConditions:dimension": 2},
@@ -462,7 +475,7 @@ def test_brief_examples_verbatim(write):
         path = write(scene_text(patch))
         with pytest.raises(ConfigError) as exc:
             load(path)
-        assert str(exc.value) == f"{path}: {tail}"
+        assert re.fullmatch(rf"{re.escape(str(path))}:\d+: {re.escape(tail)}", str(exc.value))
 
 
 def test_unknown_scheme_from_command_line(write):
@@ -563,6 +576,8 @@ else:
                | st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=12))
     values = st.recursive(scalars, lambda inner: st.lists(inner, max_size=3)
                           | st.dictionaries(st.text(max_size=6), inner, max_size=3), max_leaves=8)
+    # a one-line value: what a SWIFT parameter file can hold
+    flat_values = scalars.filter(lambda v: not isinstance(v, str) or "\n" not in v)
     known_sections = st.sampled_from([*SECTIONS, "Gravity", "Sph"])
     known_keys = st.sampled_from(sorted({p.name for s in SECTIONS.values() for p in s.params}
                                         | {"file_name", "generator", "dimension", "num_on_side",
@@ -584,7 +599,7 @@ else:
         assert_scene_or_config_error(scratch)
 
     @settings(max_examples=300, deadline=None)
-    @given(changes=st.lists(st.tuples(known_sections, known_keys, values | st.just(DELETE)),
+    @given(changes=st.lists(st.tuples(known_sections, known_keys, flat_values | st.just(DELETE)),
                             max_size=4),
            overrides=st.lists(st.text(max_size=20)
                               | st.builds("{}:{}={}".format, known_sections, known_keys,
@@ -595,3 +610,64 @@ else:
         patch = {f"{section}:{key}": value for section, key, value in changes}
         scratch.write_text(scene_text(patch), encoding="utf-8")
         assert_scene_or_config_error(scratch, overrides)
+
+
+# ---------------------------------------------------------------------------------------------
+# keys nothing reads, SWIFT's InitialConditions options and the used-parameter file
+
+def test_key_no_swift_module_reads_is_unused_with_a_warning(write):
+    """A key that is no near miss of a key used here (SWIFT's obsolete SPH:delta_neighbours, or
+    InitialConditions:dimension with an IC file) warns and is listed as unused, read by nothing."""
+    scene = load(write(scene_text({"SPH:delta_neighbours": 0.1})))
+    assert scene.unused == {("SPH", "delta_neighbours"): ("0.1", "read by no SWIFT module")}
+    assert any("SPH:delta_neighbours = 0.1: no SWIFT module reads this key" in w
+               for w in scene.warnings)
+    scene = load(write(scene_text({"InitialConditions": {"file_name": "a.hdf5", "dimension": 3}})))
+    assert ("InitialConditions", "dimension") in scene.unused
+
+
+def test_initial_conditions_options(write):
+    """replicate, shift (SWIFT's array) and remap_ids are read; a shift of the wrong length or a
+    cosmological clean-up flag is refused by name."""
+    scene = load(write(scene_text({"InitialConditions:replicate": 2,
+                                   "InitialConditions:shift": "[0.5, 0, 1e-1]",
+                                   "InitialConditions:remap_ids": 1})))
+    ic = scene.sections["InitialConditions"]
+    assert ic["replicate"] == 2 and ic["shift"] == (0.5, 0.0, 0.1) and ic["remap_ids"] is True
+    with pytest.raises(ConfigError, match=r"InitialConditions:shift = '\[1, 2\]': expected an array "
+                                          r"of 3 items \[a, b, \.\.\.\], each a finite number$"):
+        load(write(scene_text({"InitialConditions:shift": "[1, 2]"})))
+    with pytest.raises(ConfigError, match=r"InitialConditions: cleanup_h_factors = 1 \(remove "
+                                          r"GADGET's h-factors .*\) is for cosmological ICs"):
+        load(write(scene_text({"InitialConditions:cleanup_h_factors": 1})))
+
+
+def test_used_and_unused_parameter_files(write):
+    """to_yaml() is SWIFT's used-parameter file: the scene's own texts for the keys it gave,
+    exact defaults for the rest (floats to the last bit), reading back to the same sections;
+    unused_yaml() lists the unused keys with their reasons."""
+    scene = load(write(SWIFT_SOD), ["SPH:h_tolerance=3e-5"], scheme="sphenix")
+    used = scene.to_yaml(header=("code version: test",))
+    assert used.startswith("---\n\n# used parameter file\n# code version: test\n")
+    assert "  dt_min:" in used and " 1e-7\n" in used           # as the file gave it
+    assert " 1.6666666666666667\n" in used                       # the default gamma, exactly
+    assert "  name:" in used and "sphenix" in used
+    assert "compression" not in used
+    again = load(write(used, "used_parameters.yml"))
+    assert again.sections == scene.sections and again.unused == {}
+    unused = scene.unused_yaml()
+    assert "\nSnapshots:\n  compression: 1  # SWIFT parameter not implemented here\n" in unused
+    assert "\nEAGLECooling:\n  dir_name: ./coolingtables/  # SWIFT module not simulated here\n" \
+        in unused
+
+
+def test_swift_sedov_3d_file_loads_as_it_comes():
+    """SWIFT's own SedovBlast_3D/sedov.yml (a tab after 'buffer_scale:', comments, 5e-2) loads:
+    its values are read, Snapshots:compression and the CSDS section are listed as unused."""
+    path = Path(__file__).resolve().parents[1] / "data/swift_hydrotests/SedovBlast_3D/sedov.yml"
+    scene = load(path)
+    assert scene.get("TimeIntegration", "time_end") == 0.05
+    assert scene.get("InitialConditions", "smoothing_length_scaling") == 3.33
+    assert scene.get("InitialConditions", "file_name") == "./sedov.hdf5"
+    assert scene.unused[("CSDS", "buffer_scale")] == ("10", "SWIFT module not simulated here")
+    assert ("Snapshots", "compression") in scene.unused

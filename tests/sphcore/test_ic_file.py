@@ -116,13 +116,10 @@ BAD_FILES = [
      ["'PartType0/Coordinates' has shape (8, 2)", "expected (8, 3)"]),
     ("dimension mismatch", lambda p: write_raw(p, header={"Dimension": 2}), {"dim": 3},
      ["'Header/Dimension' is 2", "run is 3D"]),
-    ("entropy ICs", lambda p: write_raw(p, header={"Flag_Entropy_ICs": [1, 0, 0, 0, 0, 0]}), {},
-     ["entropy ICs are not supported yet", "Flag_Entropy_ICs"]),
     ("float ids", lambda p: write_raw(p, replace={"ParticleIDs": np.arange(8.0)}), {}, ["must be integers"]),
     ("NaN position", _mutate("Coordinates", (3, 1), np.nan), {}, ["'x' is NaN or infinite", "ids [3]"]),
     ("negative mass", _mutate("Masses", 2, -1.0), {}, ["'m' must be positive", "ids [2]"]),
     ("zero h", _mutate("SmoothingLength", 5, 0.0), {}, ["'h' must be positive", "ids [5]"]),
-    ("outside periodic box", _mutate("Coordinates", (4, 0), 1.5), {}, ["outside the periodic box along axis 0", "ids [4]"]),
     ("duplicate ids", _mutate("ParticleIDs", 1, 0), {}, ["1 duplicate particle id"]),
 ]
 
@@ -141,9 +138,19 @@ def test_bad_ic_files(tmp_path, case, build, kwargs, fragments):
 
 
 def test_open_box_allows_particles_outside(tmp_path):
-    """With periodic=False a particle outside [0, L) is legal (open boundaries), unlike in a periodic box."""
+    """With periodic=False a particle outside [0, L) is legal (open boundaries); in a periodic box it
+    is wrapped into [0, L), as SWIFT does (1.5 - 1 is exact)."""
     path = _mutate("Coordinates", (4, 0), 1.5)(tmp_path / "ics.hdf5")
     assert read_ic_file(path, periodic=False).x[4, 0] == 1.5
+    assert read_ic_file(path, periodic=True).x[4, 0] == 0.5
+
+
+def test_entropy_flag_is_read(tmp_path):
+    """Flag_Entropy_ICs = 1 marks the ICs' InternalEnergy values as entropies (the run converts
+    them once it has the densities)."""
+    path = write_raw(tmp_path / "ics.hdf5", header={"Flag_Entropy_ICs": [1, 0, 0, 0, 0, 0]})
+    assert read_ic_file(path).entropy
+    assert not read_ic_file(write_raw(tmp_path / "plain.hdf5")).entropy
 
 
 def test_write_refuses_overwrite_and_invalid_ics(tmp_path):
