@@ -5,6 +5,7 @@ import argparse
 import sys
 
 from sphcore.domain import DEFAULT_HALO_MARGIN
+from sphcore.swift_physics import SWIFT_PHYSICS_FLAGS
 
 
 def _add_scene_options(p: argparse.ArgumentParser) -> None:
@@ -43,6 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--dry-run", action="store_true",
                      help="validate the scene, print what would be simulated, write used_parameters.yml "
                           "and unused_parameters.yml, take no step")
+    for flag, text in SWIFT_PHYSICS_FLAGS.items():
+        run.add_argument(f"--{flag}", dest="physics", action="append_const", const=flag, help=text)
     run.add_argument("--summary-json", metavar="FILE",
                      help="write the run's summary (steps, updates, timers; per rank under MPI) as JSON")
 

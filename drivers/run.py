@@ -22,7 +22,7 @@ def load(args):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConfigWarning)
         scene = load_scene(args.scene, overrides, args.scheme, scheme_lookup=get_scheme,
-                           problem_lookup=get_problem)
+                           problem_lookup=get_problem, physics_flags=getattr(args, "physics", None) or ())
     for message in scene.warnings:
         print(f"sph: warning: {message}", file=sys.stderr)
     return scene

@@ -31,6 +31,7 @@ from typing import Any, Callable, Iterable
 
 from .parameter_file import (ParameterFileError, format_parameter_file, read_parameter_file,
                              split_array)
+from .swift_physics import apply_physics_flags
 
 __all__ = [
     "REQUIRED",
@@ -291,7 +292,6 @@ _SWIFT_SCHEME_KEYS = frozenset({
 _COSMOLOGICAL_IC_FLAGS = {
     "cleanup_h_factors": "remove GADGET's h-factors from the ICs' units",
     "cleanup_velocity_factors": "remove GADGET's sqrt(a) factor from the velocities",
-    "cleanup_smoothing_lengths": "replace unusable smoothing lengths",
     "generate_gas_in_ics": "split dark-matter particles into gas and dark matter",
 }
 
@@ -354,6 +354,9 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
         ParamSpec("shift", float, (0.0, 0.0, 0.0), "added to every position (internal units)",
                   size=3),
         ParamSpec("remap_ids", bool, False, "number the particles 1..N in file order"),
+        ParamSpec("cleanup_smoothing_lengths", bool, False,
+                  "replace zero, non-finite or box-sized smoothing lengths of an IC file by an "
+                  "estimate from the mean particle spacing"),
         *(ParamSpec(name, bool, False, f"{what} (refused: cosmological ICs)")
           for name, what in _COSMOLOGICAL_IC_FLAGS.items()),
     ), ignored=frozenset(
@@ -384,26 +387,22 @@ SWIFT_UNSIMULATED_SECTIONS = frozenset({
     "PhysicalConstants", "Cosmology", "Gravity", "Stars", "Neutrino", "EoS",
     "PointMassPotential", "IsothermalPotential", "HernquistPotential", "NFWPotential",
     "NFW_MNPotential", "DiscPatchPotential", "SineWavePotential", "ConstantPotential",
+    "MWPotential2014Potential",
     "EAGLEEntropyFloor", "QLAEntropyFloor", "GEARPressureFloor",
     "ConstCooling", "LambdaCooling", "EAGLECooling", "QLACooling", "COLIBRECooling",
-    "GrackleCooling",
-    "EAGLEChemistry", "GEARChemistry",
+    "GrackleCooling", "PS2020Cooling", "LambdaTTableCooling",
+    "EAGLEChemistry", "GEARChemistry", "AGORAChemistry",
     "EAGLEStarFormation", "QLAStarFormation", "GEARStarFormation",
-    "EAGLEFeedback", "GEARFeedback", "EAGLEAGN",
-    "DefaultSink", "GEARSink", "DebugRT", "GEARRT",
+    "EAGLEFeedback", "GEARFeedback", "AGORAFeedback", "GEARSupernovaeII", "GEARStellarWind",
+    "EAGLEAGN", "SPINJETAGN", "XrayEmissivity",
+    "DefaultSink", "BasicSink", "GEARSink", "DebugRT", "GEARRT", "SPHM1RT",
+    "MHD", "BoundaryParticles", "BalsaraKimForcing", "RobertsFlowForcing",
+    "RobertsFlowAccelerationForcing", "LightconeCommon", "Lightcone0", "Lightcone1",
 })
-"""SWIFT sections of modules this package does not simulate: accepted with a warning."""
+"""SWIFT sections of modules this package does not simulate: accepted with a warning. (SWIFT reads
+only the sections of the modules it was built with and the flags it was given.)"""
 
 _TIMELINE_TICKS = 2 ** 57  # max_nr_timesteps (spec/time_integration.md section 1)
-
-
-def _did_you_mean(name: Any, candidates: Iterable[str], listed: Iterable[str], what: str) -> str:
-    """'(did you mean 'x'?)' for a near miss among ``candidates`` (ignoring case), else the
-    ``listed`` names."""
-    close = _near_miss(name, candidates)
-    if close is not None:
-        return f"(did you mean {close!r}?)"
-    return f"({what}: {', '.join(listed)})"
 
 
 def _lookup_message(exc: KeyError, name: str, what: str) -> str:
@@ -522,12 +521,14 @@ class _Unused:
         self.keys: dict[tuple[str, str], tuple[str, str]] = {}
         self.messages: list[str] = []
 
-    def section(self, name: str, values: Any) -> None:
-        """A whole section of a SWIFT module that is not simulated."""
-        self.messages.append(f"{self.sources(name)}: section {name!r} belongs to a SWIFT module "
-                             "this package does not simulate; ignored")
+    def section(self, name: str, values: Any, read_by_swift: bool = True) -> None:
+        """A whole section of a SWIFT module that is not simulated (or that no module reads)."""
+        what = ("belongs to a SWIFT module this package does not simulate" if read_by_swift
+                else "is read by no SWIFT module")
+        self.messages.append(f"{self.sources(name)}: section {name!r} {what}; ignored")
         for key, value in (values.items() if isinstance(values, dict) else ()):
-            self.keys[(name, key)] = (str(value), self.NOT_SIMULATED)
+            self.keys[(name, key)] = (str(value),
+                                      self.NOT_SIMULATED if read_by_swift else self.NOT_READ)
 
     def key(self, section: str, key: str, value: Any, reason: str) -> None:
         """One key that is not read."""
@@ -554,7 +555,8 @@ def _apply_overrides(raw: dict, overrides: Iterable[str], sources: _Sources) -> 
 
 def _check_section_names(raw: dict, sources: _Sources, unused: _Unused,
                          optional: Iterable[str] = ()) -> None:
-    """Error for an unknown section, warning for a SWIFT section not simulated here."""
+    """Warning for a SWIFT section not simulated here, and for a section no SWIFT module reads
+    unless it is a near miss of a section used here (then an error, with "did you mean")."""
     known = [*SECTIONS, *optional]
     for name in raw:
         if name in known:
@@ -562,9 +564,11 @@ def _check_section_names(raw: dict, sources: _Sources, unused: _Unused,
         if name in SWIFT_UNSIMULATED_SECTIONS:
             unused.section(name, raw[name])
             continue
-        hint = _did_you_mean(name, [*known, *SWIFT_UNSIMULATED_SECTIONS], known,
-                             "sections used here")
-        raise ConfigError(f"{sources(name)}: unknown section {_show(name)} {hint}")
+        close = _near_miss(name, known)
+        if close is not None:
+            raise ConfigError(f"{sources(name)}: unknown section {_show(name)} "
+                              f"(did you mean {close!r}?)")
+        unused.section(name, raw[name], read_by_swift=False)
 
 
 def _section_values(raw: dict, name: str, sources: _Sources) -> dict:
@@ -707,7 +711,8 @@ _CHECKS = {"TimeIntegration": _check_time_integration, "SPH": _check_sph,
 def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: str | None = None,
                *, scheme_lookup: Callable[[str], Any], problem_lookup: Callable[[str], Any],
                default_scheme: str = "traditional",
-               optional_sections: dict[str, Iterable[Any]] | None = None) -> Scene:
+               optional_sections: dict[str, Iterable[Any]] | None = None,
+               physics_flags: Iterable[str] = ()) -> Scene:
     """Read, override and validate a scene file; raise :class:`ConfigError` on any problem.
 
     ``overrides`` are ``Section:key=value`` or ``Section:key:value`` strings applied on top of the
@@ -717,6 +722,8 @@ def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: s
     extend ``InitialConditions`` and whose ``DIMENSIONS`` list the allowed ``dimension`` values.
     Both raise KeyError for an unknown name. ``optional_sections`` maps the sections of physics
     effects to their parameters: such a section is validated and kept only when the scene has it.
+    ``physics_flags`` are SWIFT's command-line physics flags without the dashes ("cooling", ...):
+    they turn SWIFT's module sections into effect sections (sphcore.swift_physics).
     Warnings about ignored SWIFT sections and keys are
     kept in ``Scene.warnings`` and emitted as :class:`ConfigWarning`.
     """
@@ -724,6 +731,7 @@ def load_scene(path: str | os.PathLike, overrides: Iterable[str] = (), scheme: s
     raw, lines = _read_scene_file(path)
     sources = _Sources(path, lines)
     _apply_overrides(raw, overrides, sources)
+    apply_physics_flags(raw, lines, physics_flags, ConfigError, sources)
     unused = _Unused(sources)
     if optional_sections is None:
         from .effects import effect_sections

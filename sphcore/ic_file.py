@@ -34,7 +34,8 @@ _GADGET_TYPE_COUNT = 6
 
 
 def read_ic_file(path, *, dim: int | None = None, periodic=True, units: UnitSystem | None = None,
-                 smoothing_length_scaling: float = 1.0, part: tuple[int, int] = (0, 1)) -> InitialConditions:
+                 smoothing_length_scaling: float = 1.0, part: tuple[int, int] = (0, 1),
+                 clean_h_eta: float | None = None) -> InitialConditions:
     """Read and validate gas initial conditions; positions along periodic axes are wrapped into the
     box, as SWIFT does.
 
@@ -45,6 +46,10 @@ def read_ic_file(path, *, dim: int | None = None, periodic=True, units: UnitSyst
     smoothing_length_scaling  factor applied to the file's h (SWIFT's InitialConditions:smoothing_length_scaling)
     part                      (k, parts): read only the k-th of `parts` equal contiguous slices of the
                               particles (an MPI rank's share; the others are never loaded)
+    clean_h_eta               SWIFT's InitialConditions:cleanup_smoothing_lengths: smoothing lengths that
+                              are zero, not finite or above a quarter of the smallest box side become
+                              clean_h_eta times the mean particle spacing (the h iteration converges
+                              from there)
     """
     path = os.fspath(path)
     src = f"IC file {path}"
@@ -56,7 +61,7 @@ def read_ic_file(path, *, dim: int | None = None, periodic=True, units: UnitSyst
                                      f"(GADGET binary formats are not supported)")
     try:
         with h5py.File(path, "r") as f:
-            ics = _read(f, src, dim, periodic, units, smoothing_length_scaling, part)
+            ics = _read(f, src, dim, periodic, units, smoothing_length_scaling, part, clean_h_eta)
     except OSError as err:
         raise InitialConditionsError(f"{src}: cannot be read as HDF5 ({err})") from None
     wrap_periodic(ics)
@@ -112,7 +117,7 @@ def share(n: int, part: tuple[int, int]) -> slice:
     return slice(n * k // parts, n * (k + 1) // parts)
 
 
-def _read(f, src, dim, periodic, units, h_scaling, part=(0, 1)) -> InitialConditions:
+def _read(f, src, dim, periodic, units, h_scaling, part=(0, 1), clean_h_eta=None) -> InitialConditions:
     for group, what in (("Header", "BoxSize and NumPart_Total"), ("PartType0", "the gas particles")):
         if group not in f:
             raise InitialConditionsError(f"{src}: no '{group}' group; a SWIFT/GADGET IC file needs "
@@ -173,6 +178,11 @@ def _read(f, src, dim, periodic, units, h_scaling, part=(0, 1)) -> InitialCondit
                                      f"particle IDs must be integers")
     data["ids"] = data["ids"].astype(np.int64)
     data["h"] = data["h"] * float(h_scaling)
+    if clean_h_eta is not None and n:
+        spacing = (np.prod(box[:dim]) / n) ** (1.0 / dim)
+        with np.errstate(invalid="ignore"):
+            bad = ~np.isfinite(data["h"]) | (data["h"] <= 0) | (data["h"] > 0.25 * box[:dim].min())
+        data["h"][bad] = clean_h_eta * spacing
 
     if units is not None and "Units" in f:
         try:

@@ -59,7 +59,8 @@ def load_initial_conditions(scene, units: UnitSystem, domain=None):
             path = beside if beside.exists() else path
         ics = read_ic_file(path, periodic=ic["periodic"], units=units,
                            smoothing_length_scaling=ic["smoothing_length_scaling"],
-                           part=(0, 1) if whole else domain.part())
+                           part=(0, 1) if whole else domain.part(),
+                           clean_h_eta=sph["resolution_eta"] if ic["cleanup_smoothing_lengths"] else None)
     apply_ic_options(ics, ic)
     if whole and domain.size > 1:
         mine = share(ics.n, domain.part())

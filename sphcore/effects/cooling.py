@@ -5,7 +5,8 @@ Models (specific energy u per time, internal units):
     power_law   du/dt = -cooling_rate (T / T_ref)^beta
     lambda      du/dt = -n_H^2 Lambda / rho, n_H = X rho / m_H, Lambda = lambda_cgs [erg cm^3 s^-1]
                 (SWIFT's LambdaCooling form)
-Temperatures are converted with astropy's constants in the scene's units (mean molecular weight of
+The floor is minimal_temperature, or minimal_energy when that is given. Temperatures are converted
+with astropy's constants in the scene's units (mean molecular weight of
 neutral or ionised primordial gas, as for SPH:minimal_temperature). The floor is also the run's
 minimal energy (the kicks and drifts clamp at it), and a particle's rate is limited so that the
 half-kick ending its step lands on the floor rather than below; the time-step limit is
@@ -35,6 +36,8 @@ class Cooling(Effect):
                   exclusive_minimum=True),
         ParamSpec("beta", float, 0.5, "power-law index of the temperature dependence"),
         ParamSpec("minimal_temperature", float, 1e4, "cooling floor [K]", minimum=0.0),
+        ParamSpec("minimal_energy", float, 0.0, "cooling floor as a specific energy [internal units]; "
+                  "replaces minimal_temperature when > 0 (SWIFT's ConstCooling:min_energy)", minimum=0.0),
         ParamSpec("timestep_factor", float, 0.1, "time-step limit factor", minimum=0.0, exclusive_minimum=True),
     )
     fields = (FieldSpec("du_dt_cool", units=SPECIFIC_ENERGY_RATE, snapshot_name="CoolingRates",
@@ -48,7 +51,7 @@ class Cooling(Effect):
         self.X, self.T_ion = sph["H_mass_fraction"], sph["H_ionization_temperature"]
         self.units, self.gamma = sim.units, sim.gamma
         T = params["minimal_temperature"]
-        self.u_floor = float(self.units.temperature_to_internal_energy(
+        self.u_floor = params["minimal_energy"] or float(self.units.temperature_to_internal_energy(
             T, mean_molecular_weight(T, self.X, self.T_ion), self.gamma))
         self.radiated = 0.0
         if params["model"] != "lambda" and params["cooling_rate"] <= 0:

@@ -1,7 +1,8 @@
 """`ExternalPotential`: a fixed external gravitational field acting on the gas.
 
 Types:
-    point_mass   Phi = -G M / sqrt(r^2 + eps^2) about (position_x, position_y, position_z)
+    point_mass   Phi = -G M / sqrt(r^2 + eps^2) about (position_x, position_y, position_z), or about
+                 that offset from the box centre with useabspos: 0 (SWIFT's convention)
     constant     a = (acceleration_x, acceleration_y, acceleration_z), Phi = -a . x
     isothermal   Phi = vrot^2 ln(sqrt(r^2 + eps^2)), a = -vrot^2 r_vec / (r^2 + eps^2)
 The acceleration is added to the active particles' accelerations after the force loop (so kicks and
@@ -22,9 +23,12 @@ class ExternalPotential(Effect):
     parameters = (
         ParamSpec("type", str, "point_mass", "potential", choices=("point_mass", "constant", "isothermal")),
         *(ParamSpec(f"position_{c}", float, 0.0, f"centre, {c} [length]") for c in "xyz"),
+        ParamSpec("useabspos", bool, True, "the centre is absolute (1) or relative to the box centre (0)"),
         ParamSpec("mass", float, 0.0, "point mass [mass]", minimum=0.0),
         ParamSpec("softening", float, 0.0, "softening length [length]", minimum=0.0),
         *(ParamSpec(f"acceleration_{c}", float, 0.0, f"constant acceleration, {c}") for c in "xyz"),
+        ParamSpec("acceleration_units", str, "internal", "units of the constant acceleration "
+                  "('cgs': cm s^-2, as SWIFT's ConstantPotential:g_cgs)", choices=("internal", "cgs")),
         ParamSpec("vrot", float, 0.0, "rotation velocity of the isothermal sphere [velocity]", minimum=0.0),
         ParamSpec("timestep_factor", float, 0.03, "time-step limit factor", minimum=0.0, exclusive_minimum=True),
     )
@@ -33,8 +37,12 @@ class ExternalPotential(Effect):
         super().__init__(params, sim)
         self.kind = params["type"]
         self.centre = np.array([params[f"position_{c}"] for c in "xyz"])
+        if not params["useabspos"]:
+            self.centre += 0.5 * np.asarray(sim.particles.box_size, dtype=float)
         self.centre[sim.particles.dim:] = 0.0
         self.a_const = np.array([params[f"acceleration_{c}"] for c in "xyz"])
+        if params["acceleration_units"] == "cgs":
+            self.a_const /= sim.units.cgs_factor({"L": 1, "t": -2})
         self.a_const[sim.particles.dim:] = 0.0
         self.GM = sim.units.constant("G") * params["mass"]
         self.eps2 = params["softening"] ** 2

@@ -310,8 +310,9 @@ def test_override_errors_name_the_override(write):
         load(path, ["SPH:resolution_etta=1"])
     assert str(exc.value) == ("override 'SPH:resolution_etta=1': SPH: unknown key "
                               "'resolution_etta' (did you mean 'resolution_eta'?)")
-    with pytest.raises(ConfigError, match=r"^override 'Gravty:eta=1': unknown section 'Gravty'"):
-        load(path, ["Gravty:eta=1"])
+    with pytest.raises(ConfigError, match=r"^override 'TimeIntegraton:dt_min=1': unknown section "
+                                          r"'TimeIntegraton' \(did you mean 'TimeIntegration'\?\)"):
+        load(path, ["TimeIntegraton:dt_min=1"])
     with pytest.raises(ConfigError) as exc:
         load(path, ["TimeIntegration:dt_min:0.1"])
     assert str(exc.value) == (f"{path} with overrides: TimeIntegration: dt_min = 0.1 must be "
@@ -372,8 +373,6 @@ BAD_PATCH = [  # (id, patch of GOOD, expected message after the path)
      r": unknown section 'TimeIntegation' \(did you mean 'TimeIntegration'\?\)"),
     ("unknown-section-wrong-case", {"sph": {}},
      r": unknown section 'sph' \(did you mean 'SPH'\?\)"),
-    ("unknown-section-far", {"Wibble": {}},
-     r": unknown section 'Wibble' \(sections used here: InternalUnitSystem, .*Scheme, Restarts, Cooling, Feedback, ExternalPotential\)"),
     ("unknown-key-near-miss", {"SPH:resolution_etta": 1.2},
      r": SPH: unknown key 'resolution_etta' \(did you mean 'resolution_eta'\?\)"),
     ("section-not-mapping", {"SPH": 3}, r": SPH = 3: expected a mapping of key: value"),
@@ -614,6 +613,14 @@ else:
 
 # ---------------------------------------------------------------------------------------------
 # keys nothing reads, SWIFT's InitialConditions options and the used-parameter file
+
+def test_section_no_swift_module_reads_is_unused_with_a_warning(write):
+    """A section that no SWIFT module reads and that is no near miss of a section used here warns
+    and its keys are listed as unused (SWIFT ignores it too)."""
+    scene = load(write(scene_text({"Wibble": {"a": 1}})))
+    assert scene.unused == {("Wibble", "a"): ("1", "read by no SWIFT module")}
+    assert any("section 'Wibble' is read by no SWIFT module; ignored" in w for w in scene.warnings)
+
 
 def test_key_no_swift_module_reads_is_unused_with_a_warning(write):
     """A key that is no near miss of a key used here (SWIFT's obsolete SPH:delta_neighbours, or

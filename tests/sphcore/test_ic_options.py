@@ -149,3 +149,22 @@ def test_entropy_ics_give_the_internal_energy_run(tmp_path, scheme):
     sim.initialise()
     mine = np.argsort(sim.particles.ids)
     np.testing.assert_allclose(sim.particles.u[mine], plain.particles.u[order], rtol=1e-12)
+
+
+def test_cleanup_smoothing_lengths(tmp_path):
+    """cleanup_smoothing_lengths: 1 replaces zero and box-sized smoothing lengths of the file by
+    eta times the mean spacing (1/8 here, a cube root: 1e-15) and keeps the others."""
+    ics = lattice()
+    path = tmp_path / "ics.hdf5"
+    write_ic_file(path, ics, overwrite=True)
+    with h5py.File(path, "r+") as f:
+        h = f["PartType0/SmoothingLength"]
+        h[0], h[1] = 0.0, 5.0
+    (tmp_path / "scene.yml").write_text(SCENE)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConfigWarning)
+        scene = load_scene(tmp_path / "scene.yml", ["InitialConditions:cleanup_smoothing_lengths=1"],
+                           scheme_lookup=get_scheme, problem_lookup=get_problem)
+    sim = Simulation(scene, tmp_path / "out", overwrite=True, progress=False)
+    np.testing.assert_allclose(sim.ics.h[:2], [1.2348 / 8] * 2, rtol=1e-15)
+    np.testing.assert_array_equal(sim.ics.h[2:], ics.h[2:])
