@@ -49,9 +49,9 @@ SCHEME = Scheme(
                   description="Time differential (over the previous step) of the velocity "
                               "divergence field around the particles"),
         FieldSpec("curl_v", components=3, units=INVERSE_TIME, description="Local velocity curls"),
-        FieldSpec("alpha_V", units=DIMENSIONLESS, snapshot_name="ViscosityParameters",
+        FieldSpec("alpha_V", units=DIMENSIONLESS, snapshot_name="ViscosityAlphas",
                   description="Viscosity coefficient (alpha_visc) of the particles, NOT multiplied "
-                              "by the Balsara switch (SWIFT writes alpha_visc * balsara)"),
+                              "by the Balsara switch (ViscosityParameters is the product)"),
         FieldSpec("alpha_D", units=DIMENSIONLESS, snapshot_name="DiffusionParameters",
                   description="Diffusion coefficient (alpha_diff) of the particles"),
         FieldSpec("lap_u", units=INVERSE_TIME2, snapshot_name="LaplacianInternalEnergies",
