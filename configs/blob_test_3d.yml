@@ -40,3 +40,7 @@ InitialConditions:
   mach:             2.7
   pressure:         equilibrium
   mach_definition:  adiabatic
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/blob_test_3d

@@ -35,3 +35,7 @@ SPH:
 InitialConditions:
   file_name: built_by_sph_check.hdf5   # placeholder: drivers/check.py builds the particles
   periodic:  1
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/check_hydro

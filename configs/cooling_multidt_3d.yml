@@ -50,3 +50,7 @@ InitialConditions:
   variant:    single
   resolution: 32
   seed:       42
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/cooling_multidt_3d

@@ -55,3 +55,7 @@ InitialConditions:
   dimension:   3
   resolution:  32
   heat_in_ics: false
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/feedback_event_3d

@@ -35,3 +35,7 @@ InitialConditions:
   generator:  gresho_chan
   dimension:  2
   resolution: 64
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/gresho_2d

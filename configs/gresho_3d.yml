@@ -36,3 +36,7 @@ InitialConditions:
   dimension:  3
   resolution: 32
   layout:     glass
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/gresho_3d

@@ -38,3 +38,7 @@ InitialConditions:
   resolution:     128
   layout:         cubic
   seed_amplitude: 5e-4
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/kelvin_helmholtz_2d

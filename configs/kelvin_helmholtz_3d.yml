@@ -38,3 +38,7 @@ InitialConditions:
   resolution:     32
   layout:         bcc
   seed_amplitude: 5e-4
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/kelvin_helmholtz_3d

@@ -35,3 +35,7 @@ InitialConditions:
   dimension:  1
   resolution: 1001
   layout:     cubic
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/noh_1d

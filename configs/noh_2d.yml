@@ -36,3 +36,7 @@ InitialConditions:
   dimension:  2
   resolution: 128
   layout:     cubic
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/noh_2d

@@ -37,3 +37,7 @@ InitialConditions:
   dimension:  3
   resolution: 64
   layout:     bcc
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/noh_3d

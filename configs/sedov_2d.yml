@@ -37,3 +37,7 @@ InitialConditions:
   dimension:  2
   resolution: 128
   layout:     glass
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/sedov_2d

@@ -33,3 +33,7 @@ InitialConditions:
   generator:  sod_shock
   dimension:  2
   resolution: 64
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/sod_shock_2d

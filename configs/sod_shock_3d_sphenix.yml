@@ -34,3 +34,7 @@ InitialConditions:
   dimension:  3
   resolution: 32
   layout:     bcc
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/sod_shock_3d_sphenix

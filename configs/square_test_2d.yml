@@ -36,3 +36,7 @@ InitialConditions:
   dimension:  2
   resolution: 64
   masses:     equal
+
+# the run's output folder (SWIFT writes into the current folder)
+Output:
+  folder: output/square_test_2d

@@ -24,8 +24,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a scene")
     _add_scene_options(run)
-    run.add_argument("--output-dir", help="folder for snapshots, statistics.txt and timesteps.txt "
-                                          "(default: output/<scene name>)")
+    run.add_argument("--output-dir", help="folder for statistics.txt, timesteps.txt and the parameter files, "
+                                          "with the snapshots in its Snapshots:subdir (default: Output:folder, "
+                                          "else the current folder)")
     run.add_argument("--overwrite", action="store_true", help="replace existing output files")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--max-steps", type=int, help="stop after this many steps")

@@ -88,7 +88,7 @@ def _run(args, domain=None) -> int:
 
     scene = load(args)
     threads = set_threads(args.threads)
-    out = Path(args.output_dir) if args.output_dir else Path("output") / Path(args.scene).stem
+    out = Path(args.output_dir or scene.get("Output", "folder"))
     root = domain is None or domain.is_root
     sim = Simulation(scene, out, overwrite=args.overwrite, progress=not args.no_progress, domain=domain)
     sim.time_limit_hours = args.time_limit or 0.0
@@ -148,8 +148,9 @@ def dry_run_report(sim) -> list[str]:
     else:
         snapshots = "no snapshot"
     stats = sec["Statistics"]
-    return [f"would write {snapshots}, a statistics line every {stats['delta_time']:g} "
-            f"({stats['energy_file_name']}.txt, {stats['timestep_file_name']}.txt) in {sim.output_dir}/",
+    return [f"would write {snapshots} in {sim.snapshot_folder()}/, a statistics line every "
+            f"{stats['delta_time']:g} ({stats['energy_file_name']}.txt, {stats['timestep_file_name']}.txt) "
+            f"in {sim.output_dir}/",
             f"time-line: t = {sim.timeline.time_begin:g} to {sim.timeline.time_end:g}, "
             f"dt in [{sec['TimeIntegration']['dt_min']:g}, {sec['TimeIntegration']['dt_max']:g}]"]
 

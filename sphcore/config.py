@@ -312,8 +312,9 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
         ParamSpec("basename", str, REQUIRED, "common part of the snapshot file names"),
         ParamSpec("time_first", float, 0.0, "time of the first snapshot (internal units)"),
         _positive("delta_time", "time between snapshots (internal units)"),
+        ParamSpec("subdir", str, ".", "folder of the snapshots, inside the run's output folder"),
     ), ignored=frozenset(
-        {"subdir", "scale_factor_first", "invoke_stf", "invoke_fof", "invoke_ps", "compression",
+        {"scale_factor_first", "invoke_stf", "invoke_fof", "invoke_ps", "compression",
          "distributed", "lustre_OST_count", "use_delta_from_edge", "delta_from_edge",
          "output_list_on", "output_list", "select_output_on", "select_output", "run_on_dump",
          "dump_command", "int_time_label_on"} | {f"Unit{u}_in_cgs" for u in _UNITS})),
@@ -362,6 +363,8 @@ SECTIONS: dict[str, Section] = {s.name: s for s in (
     ), ignored=frozenset(
         {"stars_smoothing_length", "black_holes_smoothing_length", "metadata_group_name"})),
     Section("Scheme", (ParamSpec("name", str, None, "hydro scheme (--scheme wins)"),)),
+    Section("Output", (ParamSpec("folder", str, ".", "the run's output folder (--output-dir wins); "
+                                 "SWIFT writes into the current folder"),)),
     Section("Restarts", (
         ParamSpec("enable", bool, True, "write restart files"),
         ParamSpec("save", bool, True, "keep the previous restart file as a copy"),

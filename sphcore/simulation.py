@@ -74,7 +74,8 @@ class Simulation:
     """A scene set up and ready to run.
 
     scene       a validated sphcore.config.Scene
-    output_dir  folder for snapshots, statistics.txt and timesteps.txt (created)
+    output_dir  folder for statistics.txt, timesteps.txt, the parameter and restart files, with the
+                snapshots in its Snapshots:subdir (created)
     overwrite   replace existing output files instead of refusing
     progress    show a progress bar (simulation time, steps, particle-updates/s)
     domain      which particles this process owns (default: all; drivers/mpi_domain.py for MPI)
@@ -189,9 +190,34 @@ class Simulation:
                  "Adiabatic index": self.gamma, "Kernel eta": sph["resolution_eta"],
                  "Kernel target N_ngb": self.kernel.neighbour_number(sph["resolution_eta"]),
                  "CFL parameter": sph["CFL_condition"], "Smoothing length tolerance": sph["h_tolerance"],
-                 "Thermal variable": self.scheme.thermodynamic_variable}
+                 "Thermal variable": self.scheme.thermodynamic_variable,
+                 "Kernel gamma": self.kernel.gamma, "Kernel delta N_ngb": 0.0,
+                 "Neighbour number definition": ("mass-weighted" if sph["use_mass_weighted_num_ngb"]
+                                                 else "unweighted"),
+                 "MHD Scheme": "None",
+                 "Maximal smoothing length [internal units]": self.core_params["h_max"],
+                 "Volume log(max(delta h))": float(np.log(sph["max_volume_change"])),
+                 "Volume max change time-step": sph["max_volume_change"],
+                 "Max ghost iterations": np.array([sph["max_ghost_iterations"]], np.int32),
+                 "Minimal temperature": sph["minimal_temperature"],
+                 "Minimal energy per unit mass": self.core_params["u_min"],
+                 "Initial temperature": sph["initial_temperature"],
+                 "Hydrogen mass fraction": sph["H_mass_fraction"],
+                 "Hydrogen ionization transition temperature": sph["H_ionization_temperature"]}
         attrs.update({f"{k}": v for k, v in self.hydro.params.items()})
         return attrs
+
+    def snapshot_header(self) -> dict:
+        """SWIFT's Header attributes that come from the run: the time-line's tick (TimeBase_dt) and
+        the shift applied to the ICs (Shift)."""
+        shift = np.zeros(3)
+        shift[:] = self.scene.sections["InitialConditions"]["shift"]
+        return {"TimeBase_dt": np.array([self.timeline.time_base]), "TimeBase_dloga": np.array([0.0]),
+                "Shift": shift}
+
+    def snapshot_folder(self) -> Path:
+        """Where the snapshots go: Snapshots:subdir inside the output folder (SWIFT's rule)."""
+        return self.output_dir / self.scene.sections["Snapshots"]["subdir"]
 
     def write_parameter_files(self) -> list[Path]:
         """SWIFT's ``used_parameters.yml`` (every key the run reads, defaults filled in) and
@@ -207,9 +233,14 @@ class Simulation:
         return paths
 
     def snapshot_times(self) -> list[float]:
-        """The times of the snapshots a run from the start writes (internal units)."""
+        """The times of the snapshots a run from the start writes (internal units): every
+        Snapshots:delta_time from time_first, and a final one at time_end (SWIFT always writes
+        one when the run ends, numbered after the others)."""
         snap, tl = self.scene.sections["Snapshots"], self.timeline
-        return _schedule(snap["time_first"], snap["delta_time"], tl.time_begin, tl.time_end)
+        times = _schedule(snap["time_first"], snap["delta_time"], tl.time_begin, tl.time_end)
+        if times and abs(times[-1] - tl.time_end) <= 1e-12 * abs(tl.time_end):
+            return times
+        return times + [tl.time_end]
 
     def statistics(self) -> dict:
         """Conserved quantities for statistics.txt, with the effects' columns (E_pot, E_rad)."""
@@ -226,13 +257,14 @@ class Simulation:
         if everyone is not None:
             write_snapshot(path, everyone, time=self.t_drifted, step=self.step, units=self.units,
                            parameters=self.scene.sections, hydro_scheme=self.hydro_scheme_attributes(),
-                           run_name=Path(self.scene.path).stem, overwrite=True)
+                           run_name=Path(self.scene.path).stem, overwrite=True,
+                           extra_header=self.snapshot_header())
         return path
 
     def write_snapshot(self, index: int, t: float):
         """Snapshot `index` at time t (under MPI: gathered to the root rank, which writes it)."""
         snap = self.scene.sections["Snapshots"]
-        path = self.output_dir / snapshot_name(snap["basename"], index)
+        path = self.snapshot_folder() / snapshot_name(snap["basename"], index)
         finite = np.all(np.isfinite(self.particles.u)) and np.all(np.isfinite(self.particles.x))
         if not self.domain.min(bool(finite)):
             raise RunError(f"refusing to write {path}: non-finite particle values")
@@ -242,7 +274,8 @@ class Simulation:
             return path
         write_snapshot(path, everyone, time=t, step=self.step, units=self.units,
                        parameters=self.scene.sections, hydro_scheme=self.hydro_scheme_attributes(),
-                       run_name=Path(self.scene.path).stem, overwrite=overwrite)
+                       run_name=Path(self.scene.path).stem, overwrite=overwrite,
+                       extra_header=self.snapshot_header())
         return path
 
     # -- the steps -------------------------------------------------------------------------------
@@ -569,7 +602,7 @@ class Simulation:
         root, domain = self.domain.is_root, self.domain
         restarts = sec["Restarts"]["enable"]
         if root:
-            self.output_dir.mkdir(parents=True, exist_ok=True)
+            self.snapshot_folder().mkdir(parents=True, exist_ok=True)
         if resume:
             self.restore()
             resume_step = self.step

@@ -18,14 +18,13 @@ import time as _time
 import h5py
 import numpy as np
 
-from .fields import UNIT_SYMBOLS
+from .fields import DIMENSIONLESS, UNIT_SYMBOLS, FieldSpec
 from .particles import ParticleSet
+from .provenance import code_version, git_revision
 from .units import UnitSystem
 
 #: Number of particle types in SWIFT's headers (gas, DM, background DM, sinks, stars, black holes, neutrinos).
 SWIFT_TYPE_COUNT = 7
-#: The producing code, in the ``Code`` group (its ``Code`` attribute must read "SWIFT" for swiftsimio/yt).
-CODE_VERSION = "sphpkg (SWIFT snapshot format)"
 
 _CGS_SYMBOLS = {"M": "g", "L": "cm", "t": "s", "I": "A", "T": "K"}
 _REQUIRED_HYDRO_KEYS = ("Scheme", "Kernel function", "Adiabatic index")
@@ -75,7 +74,8 @@ def write_snapshot(path, particles: ParticleSet, *, time: float, step: int, unit
                   "Adiabatic index", plus every scheme parameter (SWIFT's names, e.g. "Kernel eta",
                   "CFL parameter", "Alpha viscosity"); "Dimension" is added from the particles
     extra_header  additional ``Header`` attributes
-    Every field of ``particles.specs`` with a ``snapshot_name`` becomes ``PartType0/<snapshot_name>``.
+    Every field of ``particles.specs`` with a ``snapshot_name`` becomes ``PartType0/<snapshot_name>``,
+    and SWIFT's fields that no field writes are derived from the fields (:data:`SWIFT_DERIVED_FIELDS`).
     """
     missing = [k for k in _REQUIRED_HYDRO_KEYS if k not in hydro_scheme]
     if missing:
@@ -97,7 +97,9 @@ def write_snapshot(path, particles: ParticleSet, *, time: float, step: int, unit
             "PeriodicBoundariesOn": np.array([int(periodic.all())], np.int32),
             "PeriodicAxes": particles.periodic.astype(np.int32)})
         _set_attrs(f.create_group("Code"), {
-            "Code": "SWIFT", "Code Version": CODE_VERSION, "Compiler Name": platform.python_implementation(),
+            "Code": "SWIFT", "Code Version": code_version(), "Git Revision": git_revision(),
+            "Git Branch": "unknown", "Git Date": "unknown", "Configuration options": "sphpkg",
+            "CFLAGS": "", "Compiler Name": platform.python_implementation(),
             "Compiler Version": platform.python_version(), "HDF5 library version": h5py.version.hdf5_version})
         gas = f.create_group("PartType0")
         _set_attrs(gas, {"NumberOfParticles": np.array([particles.n], np.int64)})
@@ -105,6 +107,12 @@ def write_snapshot(path, particles: ParticleSet, *, time: float, step: int, unit
         for name, spec in written:
             dset = gas.create_dataset(spec.snapshot_name, data=particles[name])
             _set_attrs(dset, _dataset_unit_attributes(spec, units))
+        gamma = float(hydro_scheme["Adiabatic index"])
+        for name, description, unit_of, needs, derive in SWIFT_DERIVED_FIELDS:
+            if name not in gas and all(particles.has(n) for n in needs):
+                spec = FieldSpec(name, units=unit_of(gamma), snapshot_name=name, description=description)
+                dset = gas.create_dataset(name, data=derive(particles, gamma))
+                _set_attrs(dset, _dataset_unit_attributes(spec, units))
 
 
 def read_snapshot(path) -> dict:
@@ -123,6 +131,19 @@ def read_snapshot(path) -> dict:
                                   ("parameters", "Parameters"), ("hydro_scheme", "HydroScheme"))}
         out["fields"] = {name: dset[...] for name, dset in f["PartType0"].items()} if "PartType0" in f else {}
     return out
+
+
+SWIFT_DERIVED_FIELDS = (
+    ("Entropies", "Co-moving entropies of the particles",
+     lambda gamma: {"M": 1.0 - gamma, "L": 3.0 * gamma - 1.0, "t": -2},
+     ("u", "rho"), lambda p, gamma: (gamma - 1.0) * p.u * p.rho ** (1.0 - gamma)),
+    ("ViscosityParameters", "Viscosity coefficient (alpha_visc) of the particles, multiplied by "
+                            "the Balsara switch",
+     lambda gamma: DIMENSIONLESS, ("alpha_V", "b"), lambda p, gamma: p["alpha_V"] * p["b"]),
+)
+"""SWIFT's fields derived where no field of the scheme writes them, with SWIFT's meanings:
+``Entropies`` A = (gamma - 1) u rho^(1 - gamma) (SWIFT's density-energy schemes write it from u and
+rho), ``ViscosityParameters`` = alpha_V times the Balsara factor b (as SWIFT's SPHENIX writes it)."""
 
 
 def flatten_parameters(parameters: dict) -> dict:
@@ -169,6 +190,7 @@ def _header(particles: ParticleSet, time: float, step: int, run_name: str) -> di
         "RunName": run_name,
         "System": socket.gethostname(),
         "Snapshot date": _time.strftime("%H:%M:%S %Y-%m-%d %Z", _time.gmtime()),
+        "SnapshotDate": _time.strftime("%H:%M:%S %Y-%m-%d %Z", _time.gmtime()),
         "Step": np.array([step], np.int64),
         "NumPart_ThisFile": num,
         "NumPart_Total": (num & 0xFFFFFFFF).astype(np.uint32),

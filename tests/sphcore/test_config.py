@@ -539,7 +539,7 @@ def test_scheme_may_not_redefine_builtin_sph_keys(write):
 def test_schema_section_names_are_swift_names():
     """The sections used here are SWIFT's names plus our Scheme, and none is also 'unsimulated'."""
     assert list(SECTIONS) == ["InternalUnitSystem", "TimeIntegration", "Snapshots", "Statistics",
-                              "SPH", "InitialConditions", "Scheme", "Restarts"]
+                              "SPH", "InitialConditions", "Scheme", "Output", "Restarts"]
     assert not set(SECTIONS) & SWIFT_UNSIMULATED_SECTIONS
 
 

@@ -136,8 +136,31 @@ def test_read_snapshot_fields_by_swift_name(tmp_path):
     write(path, p)
     fields = read_snapshot(path)["fields"]
     assert set(fields) == {"Coordinates", "Velocities", "Masses", "SmoothingLengths", "InternalEnergies",
-                           "Densities", "Pressures", "ParticleIDs", "TimeBins"}
+                           "Densities", "Pressures", "ParticleIDs", "TimeBins", "Entropies"}
     np.testing.assert_array_equal(fields["SmoothingLengths"], p.h)
+
+
+def test_swift_derived_fields_have_swifts_meaning(tmp_path):
+    """Entropies (A = (gamma-1) u rho^(1-gamma), with the unit exponents of M^(1-gamma) L^(3gamma-1)
+    t^-2) is written when no field has the name; ViscosityParameters is alpha_V times the Balsara
+    factor b, as SWIFT's SPHENIX writes it. Tolerance 1e-14: one power and two products."""
+    extra = [FieldSpec("alpha_V", snapshot_name="ViscosityAlphas", description="Raw alpha"),
+             FieldSpec("b", description="Balsara factor")]
+    p = ParticleSet(4, 3, 1.0, True, extra_fields=extra)
+    p["x"], p["m"], p["h"], p["ids"] = 0.5, 1.0, 0.1, np.arange(4)
+    p["u"], p["rho"], p["alpha_V"], p["b"] = [1.0, 2.0, 3.0, 4.0], [1.0, 0.5, 2.0, 8.0], 0.5, 0.2
+    path = tmp_path / "snap.hdf5"
+    write(path, p)
+    gamma = 5.0 / 3.0
+    with h5py.File(path, "r") as f:
+        gas = f["PartType0"]
+        np.testing.assert_allclose(gas["Entropies"][...],
+                                   (gamma - 1) * p.u * p.rho ** (1 - gamma), rtol=1e-14)
+        assert gas["Entropies"].attrs["U_M exponent"][0] == pytest.approx(1 - gamma)
+        assert gas["Entropies"].attrs["U_L exponent"][0] == pytest.approx(3 * gamma - 1)
+        np.testing.assert_allclose(gas["ViscosityParameters"][...], 0.1, rtol=1e-14)
+        np.testing.assert_array_equal(gas["ViscosityAlphas"][...], 0.5)
+        assert f["Code"].attrs["Git Revision"].decode()
 
 
 def test_scheme_field_is_written_with_its_units(tmp_path):
