@@ -399,7 +399,7 @@ SWIFT_UNSIMULATED_SECTIONS = frozenset({
     "EAGLEFeedback", "GEARFeedback", "AGORAFeedback", "GEARSupernovaeII", "GEARStellarWind",
     "EAGLEAGN", "SPINJETAGN", "XrayEmissivity",
     "DefaultSink", "BasicSink", "GEARSink", "DebugRT", "GEARRT", "SPHM1RT",
-    "MHD", "BoundaryParticles", "BalsaraKimForcing", "RobertsFlowForcing",
+    "BalsaraKimForcing", "RobertsFlowForcing",
     "RobertsFlowAccelerationForcing", "LightconeCommon", "Lightcone0", "Lightcone1",
 })
 """SWIFT sections of modules this package does not simulate: accepted with a warning. (SWIFT reads

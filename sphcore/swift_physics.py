@@ -12,7 +12,8 @@ effect section with the same physics and units:
                         when not given); ``rapid_cooling`` is refused.
                         ``ConstCooling`` -> ``Cooling`` with ``model: constant``: du/dt =
                         -cooling_rate, the floor at ``min_energy`` (both internal units).
-``--external-gravity``  ``PointMassPotential``, ``IsothermalPotential`` (``epsilon`` the softening)
+``--external-gravity``  ``PointMassPotential`` (with ``softening``, as SWIFT's softened point mass
+                        reads it), ``IsothermalPotential`` (``epsilon`` the softening)
                         and ``ConstantPotential`` (``g_cgs`` converted to internal units) ->
                         ``ExternalPotential``; ``useabspos: 0`` puts the centre relative to the
                         box centre. ``timestep_mult`` becomes the potential's time-step factor (no
@@ -21,8 +22,8 @@ effect section with the same physics and units:
 ``--limiter``           ``TimeIntegration:time_step_limiter: 1``.
 ``--hydro``             hydrodynamics, which every run has.
 
-A flag for physics this package does not simulate stops the load with a :class:`ConfigError`
-naming it. Without the flags, SWIFT's sections are only warned about (sphcore.config).
+A flag for physics this package does not simulate, or a section that asks for it (``MHD``,
+``BoundaryParticles``), stops the load with a :class:`ConfigError` naming it. Without the flags, SWIFT's sections are only warned about (sphcore.config).
 """
 from __future__ import annotations
 
@@ -46,6 +47,12 @@ UNSIMULATED_FLAGS = {
     "self-gravity": "self-gravity", "stars": "star particles", "star-formation": "star formation",
     "black-holes": "black holes", "sinks": "sink particles", "cosmology": "cosmological integration",
 }
+#: SWIFT sections whose presence asks for physics this package does not have (SWIFT reads them when
+#: built with the feature, and the examples that carry them need it).
+REFUSED_SECTIONS = {
+    "MHD": "magnetohydrodynamics",
+    "BoundaryParticles": "boundary particles (particles held fixed or driven by their ids)",
+}
 #: Every SWIFT physics flag `sph run` accepts, as SWIFT spells it, with its help text.
 SWIFT_PHYSICS_FLAGS = {**{flag: f"SWIFT's --{flag}: {what}" for flag, what in SIMULATED_FLAGS.items()},
                        **{flag: f"SWIFT's --{flag}: refused (this package does not simulate {what})"
@@ -64,6 +71,9 @@ def apply_physics_flags(raw: dict, lines: dict, flags, error: Callable[[str], Ex
     dashes). ``lines`` gets each new key's line (that of the SWIFT key it comes from); ``where``
     names a section or key's origin and ``error(message)`` builds the exception to raise."""
     flags = set(flags)
+    for name, what in REFUSED_SECTIONS.items():
+        if name in raw:
+            raise error(f"{where(name)}: section {name!r}: this package does not simulate {what}")
     for flag, what in UNSIMULATED_FLAGS.items():
         if flag in flags:
             raise error(f"--{flag}: this package does not simulate {what}; run without --{flag}")
@@ -119,8 +129,11 @@ def _cooling(raw, lines, error, where):
     swift = _only_one(raw, _COOLING_SECTIONS, "Cooling", "cooling", error, where)
     if swift is None:
         if "Cooling" not in raw:
-            raise error("--cooling: the scene has none of LambdaCooling, ConstCooling or Cooling "
-                        "(SWIFT's other cooling modules are not simulated)")
+            others = [name for name in raw if name.endswith("Cooling")]
+            found = (f"; this package does not simulate SWIFT's {', '.join(others)}" if others
+                     else "")
+            raise error(f"--cooling: the scene has none of LambdaCooling, ConstCooling or "
+                        f"Cooling{found}")
         return
     if swift == "LambdaCooling":
         given = raw[swift] if isinstance(raw[swift], dict) else {}
@@ -170,7 +183,8 @@ def _external_potential(raw, lines, error, where):
     else:
         keys = {"position": ("position", None, None), "useabspos": ("useabspos", None, None),
                 "timestep_mult": ("timestep_factor", _NO_LIMIT, None)}
-        keys.update({"mass": ("mass", None, None)} if swift == "PointMassPotential" else
+        keys.update({"mass": ("mass", None, None), "softening": ("softening", "0", None)}
+                    if swift == "PointMassPotential" else
                     {"vrot": ("vrot", None, None), "epsilon": ("softening", None, None)})
     potential = _take(raw, lines, swift, "ExternalPotential", keys, error, where)
     for key, prefix in (("position", "position"), ("g_cgs", "acceleration")):

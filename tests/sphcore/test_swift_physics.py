@@ -1,5 +1,6 @@
 """SWIFT's physics flags on SWIFT's own example parameter files: the same effects are on as in SWIFT,
 with the same physics and units, and flags for physics not simulated stop the load by name."""
+import re
 import warnings
 from pathlib import Path
 
@@ -84,7 +85,9 @@ def test_external_gravity_flag_reads_swift_potentials(tmp_path):
     pot = scene.sections["ExternalPotential"]
     assert pot["type"] == "isothermal" and pot["vrot"] == 200.0 and pot["softening"] == 0.0
     assert pot["useabspos"] is False and pot["timestep_factor"] == 0.01
-    rt = load(RAYLEIGH_TAYLOR, ("hydro", "external-gravity"),
+    text = RAYLEIGH_TAYLOR.read_text()               # without its boundary particles (refused)
+    (tmp_path / "rt.yml").write_text(re.sub(r"\nBoundaryParticles:\n(  .*(\n|$))*", "\n", text))
+    rt = load(tmp_path / "rt.yml", ("hydro", "external-gravity"),
               ["InternalUnitSystem:UnitLength_in_cgs=100", "InternalUnitSystem:UnitVelocity_in_cgs=10"])
     pot = rt.sections["ExternalPotential"]
     assert pot["type"] == "constant" and pot["acceleration_units"] == "cgs"
@@ -113,6 +116,8 @@ def test_external_gravity_flag_reads_swift_potentials(tmp_path):
                     "ConstCooling:cooling_tstep_mult=1"),
      r"--cooling with both LambdaCooling and ConstCooling"),
     (("feedback",), (), r"^--feedback: SWIFT's stellar feedback needs star particles"),
+    (("cooling",), ("BoundaryParticles:boundary_particle_max_id=10",),
+     r"section 'BoundaryParticles': this package does not simulate boundary particles"),
 ])
 def test_flags_for_physics_not_simulated_stop_by_name(flags, overrides, message):
     """A flag for physics this package does not simulate, or a SWIFT section it cannot simulate as
