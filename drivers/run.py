@@ -136,8 +136,9 @@ def _run(args, domain=None) -> int:
 
 
 def dry_run_report(sim) -> list[str]:
-    """What a run of `sim` would write, one line per fact (printed by `sph run --dry-run` after
-    the particles, scheme and effects): the snapshots, the statistics and the output folder."""
+    """What a run of `sim` would do, one line per fact (printed by `sph run --dry-run` after the
+    particles, scheme and effects): the snapshots, the statistics, the output folder and the
+    time-line. Further facts of the plan (the expected memory) are further lines of this list."""
     sec = sim.scene.sections
     times = sim.snapshot_times()
     basename = sec["Snapshots"]["basename"]

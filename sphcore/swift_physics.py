@@ -152,7 +152,7 @@ def _cooling(raw, lines, error, where):
             "cooling_rate": ("cooling_rate", None, None),
             "min_energy": ("minimal_energy", None, None),
             "cooling_tstep_mult": ("timestep_factor", None, None)}, error, where)
-        cooling["model"] = "constant"
+        cooling.update(model="constant", minimal_temperature="0")     # the floor is min_energy
     raw["Cooling"] = cooling
 
 

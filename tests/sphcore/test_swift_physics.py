@@ -49,6 +49,16 @@ def test_cooling_flag_reads_lambda_cooling():
     assert ("LambdaCooling", "lambda_nH2_cgs") in plain.unused
 
 
+def test_cooling_flag_reads_const_cooling():
+    """ConstCooling becomes the constant model: du/dt = -cooling_rate, the floor at min_energy
+    (internal units; 0 means no floor, as in SWIFT), the time-step factor cooling_tstep_mult."""
+    sod = DATA / "swift_hydrotests/SodShock_1D/sodShock.yml"
+    const = ["ConstCooling:cooling_rate=2", "ConstCooling:min_energy=0", "ConstCooling:cooling_tstep_mult=0.1"]
+    cooling = load(sod, ("cooling",), const).sections["Cooling"]
+    assert (cooling["model"], cooling["cooling_rate"], cooling["timestep_factor"]) == ("constant", 2.0, 0.1)
+    assert cooling["minimal_energy"] == 0.0 and cooling["minimal_temperature"] == 0.0
+
+
 def test_cooling_rate_is_swifts(tmp_path):
     """CoolingBox with --cooling: the Cooling effect's du/dt is SWIFT's LambdaCooling rate
     du/dt = -Lambda n_H^2 / rho with n_H = X rho / m_p, computed here in cgs with SWIFT's proton mass
