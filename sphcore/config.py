@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable
 
 from .parameter_file import (ParameterFileError, format_parameter_file, read_parameter_file,
-                             split_array)
+                             split_array, unquote)
 from .swift_physics import apply_physics_flags
 
 __all__ = [
@@ -417,7 +417,8 @@ def _lookup_message(exc: KeyError, name: str, what: str) -> str:
 def parse_override(text: str) -> tuple[str, str, str]:
     """Split ``Section:key=value`` (or SWIFT's ``-P Section:key:value``) into its three parts.
 
-    The value is text, as in a parameter file: the parameter that reads it gives it its type.
+    The value is text, as in a parameter file (one pair of enclosing quotes taken off, so ``''``
+    is the empty string): the parameter that reads it gives it its type.
     """
     section, sep, rest = str(text).partition(":")
     cut = min((i for i in (rest.find("="), rest.find(":")) if i >= 0), default=-1)
@@ -427,7 +428,7 @@ def parse_override(text: str) -> tuple[str, str, str]:
                           "(or Section:key:value)")
     if not value:
         raise ConfigError(f"override {_show(text)}: no value after the key")
-    return section.strip(), key, value
+    return section.strip(), key, unquote(value)
 
 
 def _read_scene_file(path: str) -> tuple[dict, dict]:

@@ -25,7 +25,7 @@ import re
 from dataclasses import dataclass, field
 
 __all__ = ["ParameterFile", "ParameterFileError", "format_parameter_file", "read_parameter_file",
-           "split_array"]
+           "split_array", "unquote"]
 
 _DOCUMENT_MARKERS = ("---", "...")
 _QUOTES = ("'", '"')
@@ -49,7 +49,8 @@ class ParameterFile:
     lines: dict[tuple[str, str | None], int] = field(default_factory=dict)
 
 
-def _unquote(text: str) -> str:
+def unquote(text: str) -> str:
+    """``text`` without one pair of enclosing quotes, single or double."""
     if len(text) >= 2 and text[0] == text[-1] and text[0] in _QUOTES:
         return text[1:-1]
     return text
@@ -69,7 +70,7 @@ def _flow_mapping(text: str, where: str) -> list[tuple[str, str]]:
         key, value = _split_key(item)
         if ":" not in item or not key or not value:
             raise ParameterFileError(f"{where}: '{item}' in {text} is not key: value")
-        pairs.append((key, _unquote(value)))
+        pairs.append((key, unquote(value)))
     return pairs
 
 
@@ -107,7 +108,7 @@ def read_parameter_file(path: str) -> ParameterFile:
                     _add_key(result, name, key, item, number, where)
                 section = None
             elif value:
-                result.sections[name] = _unquote(value)
+                result.sections[name] = unquote(value)
                 section = None
             else:
                 result.sections[name] = {}
@@ -125,7 +126,7 @@ def read_parameter_file(path: str) -> ParameterFile:
         if not value:
             raise ParameterFileError(f"{where}: {section}:{name} has no value (nested sections do "
                                      "not exist in SWIFT parameter files)")
-        _add_key(result, section, name, _unquote(value), number, where)
+        _add_key(result, section, name, unquote(value), number, where)
     return result
 
 
@@ -148,7 +149,7 @@ def split_array(text: str) -> list[str] | None:
     if match is None:
         return None
     inner = match.group(1).strip()
-    return [_unquote(item.strip(" \t")) for item in inner.split(",")] if inner else []
+    return [unquote(item.strip(" \t")) for item in inner.split(",")] if inner else []
 
 
 def format_parameter_file(title: str, sections: dict[str, dict[str, str]],
