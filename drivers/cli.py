@@ -8,6 +8,7 @@ from pathlib import Path
 
 from drivers.options import MAX_THREADS, list_of, number, one_of, path
 from sphcore.domain import DEFAULT_HALO_MARGIN
+from sphcore.swift_physics import SWIFT_PHYSICS_FLAGS
 
 
 def _say_error(message: str) -> None:
@@ -60,8 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="run a scene")
     _add_scene_options(run)
-    run.add_argument("--output-dir", **path(), help="folder for snapshots, statistics.txt and timesteps.txt "
-                                          "(default: output/<scene name>)")
+    run.add_argument("--output-dir", **path(), help="folder for statistics.txt, timesteps.txt and the "
+                     "parameter files, with the snapshots in its Snapshots:subdir (default: "
+                     "Output:folder, else the current folder)")
     run.add_argument("--overwrite", action="store_true", help="replace existing output files")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--max-steps", **number(int, minimum=1), help="stop after this many steps")
@@ -77,6 +79,11 @@ def build_parser() -> argparse.ArgumentParser:
                           f"outgrows it; default {DEFAULT_HALO_MARGIN})")
     run.add_argument("--check-ids", action="store_true",
                      help="under MPI: check every step that each particle lives on exactly one rank")
+    run.add_argument("--dry-run", action="store_true",
+                     help="validate the scene, print what would be simulated, write used_parameters.yml "
+                          "and unused_parameters.yml, take no step")
+    for flag, text in SWIFT_PHYSICS_FLAGS.items():
+        run.add_argument(f"--{flag}", dest="physics", action="append_const", const=flag, help=text)
     run.add_argument("--summary-json", **path(), metavar="FILE",
                      help="write the run's summary (steps, updates, timers; per rank under MPI) as JSON")
 

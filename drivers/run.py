@@ -12,6 +12,7 @@ from sphcore.config import ConfigWarning
 from sphcore.domain import DEFAULT_HALO_MARGIN
 from sphcore.scenes import load as load_scene_file
 from sphcore.scheme import registry
+from sphcore.snapshot import snapshot_name
 
 
 
@@ -20,7 +21,8 @@ def load(args):
     overrides = list(args.overrides) + list(getattr(args, "swift_overrides", []))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConfigWarning)
-        scene = load_scene_file(args.scene, overrides, args.scheme)
+        scene = load_scene_file(args.scene, overrides, args.scheme,
+                                physics_flags=getattr(args, "physics", None) or ())
     for message in scene.warnings:
         print(f"sph: warning: {message}", file=sys.stderr)
     return scene
@@ -51,9 +53,12 @@ def mpi_world_rank() -> int:
     return _launch_value(("PMI_RANK", "OMPI_COMM_WORLD_RANK"), 0)
 
 
-def output_dir(args) -> Path:
-    """The folder of a `run` command line's outputs."""
-    return Path(args.output_dir) if args.output_dir else Path("output") / Path(args.scene).stem
+def output_dir(args, scene=None) -> Path:
+    """The folder of a `run` command line's outputs: --output-dir, else the scene's Output:folder
+    (the current folder when it names none, or before the scene is read)."""
+    if args.output_dir:
+        return Path(args.output_dir)
+    return Path(scene.get("Output", "folder")) if scene is not None else Path(".")
 
 
 def run_command(args) -> int:
@@ -104,7 +109,7 @@ def _run(args, domain=None) -> int:
     with step("reading the scene"):
         scene = load(args)
     threads = set_threads(args.threads)
-    out = output_dir(args)
+    out = output_dir(args, scene)
     root = domain is None or domain.is_root
     with step("setting up the run (initial conditions, particles, scheme)"):
         sim = Simulation(scene, out, overwrite=args.overwrite, progress=not args.no_progress, domain=domain)
@@ -122,6 +127,14 @@ def _run(args, domain=None) -> int:
     simulated = ["hydrodynamics"] + [e.description for e in sim.effects]
     skipped = [cls.description for name, cls in effect_classes().items() if name not in scene.sections]
     say(f"sph: simulating {', '.join(simulated)}; not simulating {', '.join(skipped + ['self-gravity'])}")
+    if getattr(args, "dry_run", False):
+        if root:
+            for line in dry_run_report(sim):
+                say(f"sph: {line}")
+            for path in sim.write_parameter_files():
+                say(f"sph: wrote {path}")
+            say("sph: dry run: the scene is valid; no step taken")
+        return 0
     with step(lambda: f"running the scene, at time-step {sim.step} (t = {sim.t_drifted:.6g})"):
         summary = sim.run(max_steps=args.max_steps, resume=args.restart)
     if args.summary_json and root:
@@ -144,6 +157,27 @@ def _run(args, domain=None) -> int:
             say(f"sph: stopped ({summary['stopped']}) at step {summary['steps']}")
         return {"SIGINT": 130, "SIGTERM": 143}.get(summary["stopped"], 0)
     return 0
+
+
+def dry_run_report(sim) -> list[str]:
+    """What a run of `sim` would do, one line per fact (printed by `sph run --dry-run` after the
+    particles, scheme and effects): the snapshots, the statistics, the output folder and the
+    time-line. Further facts of the plan (the expected memory) are further lines of this list."""
+    sec = sim.scene.sections
+    times = sim.snapshot_times()
+    basename = sec["Snapshots"]["basename"]
+    if times:
+        names = snapshot_name(basename, 0) + (f" to {snapshot_name(basename, len(times) - 1)}"
+                                              if len(times) > 1 else "")
+        snapshots = f"{len(times)} snapshot(s) {names} at t = {times[0]:g} to {times[-1]:g}"
+    else:
+        snapshots = "no snapshot"
+    stats = sec["Statistics"]
+    return [f"would write {snapshots} in {sim.snapshot_folder()}/, a statistics line every "
+            f"{stats['delta_time']:g} ({stats['energy_file_name']}.txt, {stats['timestep_file_name']}.txt) "
+            f"in {sim.output_dir}/",
+            f"time-line: t = {sim.timeline.time_begin:g} to {sim.timeline.time_end:g}, "
+            f"dt in [{sec['TimeIntegration']['dt_min']:g}, {sec['TimeIntegration']['dt_max']:g}]"]
 
 
 def _write_json(path: Path, data: dict) -> None:

@@ -20,12 +20,14 @@ from . import problems
 from .domain import SerialDomain
 from .effects import effect_classes
 from .ic_file import read_ic_file, share
+from .ic_options import apply_ic_options
 from .kernels import KernelFunction
 from .memory import check_memory, scene_memory
 from .particles import ParticleSet
+from .provenance import provenance_lines
 from .restart import read_restart, restart_paths, write_restart
 from .run_errors import RunError
-from .run_files import StatisticsFile, TimestepsFile, compute_statistics
+from .run_files import StatisticsFile, TimestepsFile, compute_statistics, write_text_atomic
 from .scheme import get_scheme
 from .snapshot import snapshot_name, write_snapshot
 from .timeline import MAX_NR_TIMESTEPS, TimeLine, constrain_bins, dti_of_bin, max_active_bin
@@ -38,12 +40,16 @@ RESORT_DRIFT_FRACTION = 0.5
 
 
 def load_initial_conditions(scene, units: UnitSystem, domain=None):
-    """ICs from the scene's generator or its SWIFT/GADGET file, validated; with an MPI `domain`,
-    this rank's contiguous share of them (a file is read only where this rank's share lies)."""
+    """ICs from the scene's generator or its SWIFT/GADGET file with SWIFT's InitialConditions
+    options applied (sphcore.ic_options), validated; with an MPI `domain`, this rank's contiguous
+    share of them (a file is read only where this rank's share lies, unless the options renumber
+    or copy the particles, which needs all of them)."""
     domain = domain or SerialDomain()
     ic = scene.sections["InitialConditions"]
     sph = scene.sections["SPH"]
-    if ic.get("generator"):
+    generated = bool(ic.get("generator"))
+    whole = generated or ic["remap_ids"] or ic["replicate"] > 1
+    if generated:
         module = problems.get_problem(ic["generator"])
         ics = module.generate(ic["dimension"], gamma=sph["adiabatic_index"], eta=sph["resolution_eta"],
                               **problems.scene_options(module, ic))
@@ -57,7 +63,14 @@ def load_initial_conditions(scene, units: UnitSystem, domain=None):
             beside = Path(scene.path).parent / path
             path = beside if beside.exists() else path
         ics = read_ic_file(path, periodic=ic["periodic"], units=units,
-                           smoothing_length_scaling=ic["smoothing_length_scaling"], part=domain.part())
+                           smoothing_length_scaling=ic["smoothing_length_scaling"],
+                           part=(0, 1) if whole else domain.part(),
+                           clean_h_eta=sph["resolution_eta"] if ic["cleanup_smoothing_lengths"] else None)
+    apply_ic_options(ics, ic)
+    if whole and domain.size > 1:
+        mine = share(ics.n, domain.part())
+        for name in ("x", "v", "m", "u", "h", "ids"):
+            setattr(ics, name, getattr(ics, name)[mine])
     domain.validate(ics)
     return ics
 
@@ -82,7 +95,8 @@ class Simulation:
     """A scene set up and ready to run.
 
     scene       a validated sphcore.config.Scene
-    output_dir  folder for snapshots, statistics.txt and timesteps.txt (created)
+    output_dir  folder for statistics.txt, timesteps.txt, the parameter and restart files, with the
+                snapshots in its Snapshots:subdir (created)
     overwrite   replace existing output files instead of refusing
     progress    show a progress bar (simulation time, steps, particle-updates/s)
     domain      which particles this process owns (default: all; drivers/mpi_domain.py for MPI)
@@ -205,9 +219,57 @@ class Simulation:
                  "Adiabatic index": self.gamma, "Kernel eta": sph["resolution_eta"],
                  "Kernel target N_ngb": self.kernel.neighbour_number(sph["resolution_eta"]),
                  "CFL parameter": sph["CFL_condition"], "Smoothing length tolerance": sph["h_tolerance"],
-                 "Thermal variable": self.scheme.thermodynamic_variable}
+                 "Thermal variable": self.scheme.thermodynamic_variable,
+                 "Kernel gamma": self.kernel.gamma, "Kernel delta N_ngb": 0.0,
+                 "Neighbour number definition": ("mass-weighted" if sph["use_mass_weighted_num_ngb"]
+                                                 else "unweighted"),
+                 "MHD Scheme": "None",
+                 "Maximal smoothing length [internal units]": self.core_params["h_max"],
+                 "Volume log(max(delta h))": float(np.log(sph["max_volume_change"])),
+                 "Volume max change time-step": sph["max_volume_change"],
+                 "Max ghost iterations": np.array([sph["max_ghost_iterations"]], np.int32),
+                 "Minimal temperature": sph["minimal_temperature"],
+                 "Minimal energy per unit mass": self.core_params["u_min"],
+                 "Initial temperature": sph["initial_temperature"],
+                 "Hydrogen mass fraction": sph["H_mass_fraction"],
+                 "Hydrogen ionization transition temperature": sph["H_ionization_temperature"]}
         attrs.update({f"{k}": v for k, v in self.hydro.params.items()})
         return attrs
+
+    def snapshot_header(self) -> dict:
+        """SWIFT's Header attributes that come from the run: the time-line's tick (TimeBase_dt) and
+        the shift applied to the ICs (Shift)."""
+        shift = np.zeros(3)
+        shift[:] = self.scene.sections["InitialConditions"]["shift"]
+        return {"TimeBase_dt": np.array([self.timeline.time_base]), "TimeBase_dloga": np.array([0.0]),
+                "Shift": shift}
+
+    def snapshot_folder(self) -> Path:
+        """Where the snapshots go: Snapshots:subdir inside the output folder (SWIFT's rule)."""
+        return self.output_dir / self.scene.sections["Snapshots"]["subdir"]
+
+    def write_parameter_files(self) -> list[Path]:
+        """SWIFT's ``used_parameters.yml`` (every key the run reads, defaults filled in) and
+        ``unused_parameters.yml`` (keys given but not read, with the reason) in the output folder;
+        the first given back to ``sph run`` runs the same simulation."""
+        header = provenance_lines()
+        self.output_dir.mkdir(parents=True, exist_ok=True)
+        paths = []
+        for name, text in (("used_parameters.yml", self.scene.to_yaml(header)),
+                           ("unused_parameters.yml", self.scene.unused_yaml(header))):
+            write_text_atomic(self.output_dir / name, text)
+            paths.append(self.output_dir / name)
+        return paths
+
+    def snapshot_times(self) -> list[float]:
+        """The times of the snapshots a run from the start writes (internal units): every
+        Snapshots:delta_time from time_first, and a final one at time_end (SWIFT always writes
+        one when the run ends, numbered after the others)."""
+        snap, tl = self.scene.sections["Snapshots"], self.timeline
+        times = _schedule(snap["time_first"], snap["delta_time"], tl.time_begin, tl.time_end)
+        if times and abs(times[-1] - tl.time_end) <= 1e-12 * abs(tl.time_end):
+            return times
+        return times + [tl.time_end]
 
     def statistics(self) -> dict:
         """Conserved quantities for statistics.txt, with the effects' columns (E_pot, E_rad)."""
@@ -224,13 +286,14 @@ class Simulation:
         if everyone is not None:
             write_snapshot(path, everyone, time=self.t_drifted, step=self.step, units=self.units,
                            parameters=self.scene.sections, hydro_scheme=self.hydro_scheme_attributes(),
-                           run_name=Path(self.scene.path).stem, overwrite=True)
+                           run_name=Path(self.scene.path).stem, overwrite=True,
+                           extra_header=self.snapshot_header())
         return path
 
     def write_snapshot(self, index: int, t: float):
         """Snapshot `index` at time t (under MPI: gathered to the root rank, which writes it)."""
         snap = self.scene.sections["Snapshots"]
-        path = self.output_dir / snapshot_name(snap["basename"], index)
+        path = self.snapshot_folder() / snapshot_name(snap["basename"], index)
         finite = np.all(np.isfinite(self.particles.u)) and np.all(np.isfinite(self.particles.x))
         if not self.domain.min(bool(finite)):
             raise RunError(f"refusing to write {path}: non-finite particle values")
@@ -240,7 +303,8 @@ class Simulation:
             return path
         write_snapshot(path, everyone, time=t, step=self.step, units=self.units,
                        parameters=self.scene.sections, hydro_scheme=self.hydro_scheme_attributes(),
-                       run_name=Path(self.scene.path).stem, overwrite=overwrite)
+                       run_name=Path(self.scene.path).stem, overwrite=overwrite,
+                       extra_header=self.snapshot_header())
         return path
 
     # -- the steps -------------------------------------------------------------------------------
@@ -416,6 +480,8 @@ class Simulation:
         self.synchronised = 0
         self._sort_and_build_tree()
         active = self.all_active
+        if self.ics.entropy:
+            self._entropy_to_energy(active)
         self.domain.loops(self, active, ("density", "convert") + (("density",) if self.scheme.extra_init_density else ()))
         self._hydro_loops(active)
         self._after_force(active)
@@ -427,6 +493,16 @@ class Simulation:
         if self.invariants is not None:
             self.invariants.start(self)
             self.invariants.check(self)
+
+    def _entropy_to_energy(self, active):
+        """SWIFT's entropy ICs: u = A rho^(gamma - 1) / (gamma - 1) from the ICs' entropies A and
+        the first densities (which do not depend on u)."""
+        if self.domain.size > 1:
+            raise RunError("entropy ICs ('Header/Flag_Entropy_ICs' = 1) are read on one process only; "
+                           "run without MPI or convert them to internal energies")
+        self.domain.loops(self, active, ("density",))
+        p = self.particles
+        p.u[:] = p.u * p.rho ** (self.gamma - 1.0) / (self.gamma - 1.0)
 
     def next_step_end(self) -> int:
         """ti_end_min: the earliest end of any particle's current step."""
@@ -555,13 +631,12 @@ class Simulation:
         root, domain = self.domain.is_root, self.domain
         restarts = sec["Restarts"]["enable"]
         if root:
-            self.output_dir.mkdir(parents=True, exist_ok=True)
+            self.snapshot_folder().mkdir(parents=True, exist_ok=True)
         if resume:
             self.restore()
             resume_step = self.step
         else:
-            self.out_times = _schedule(sec["Snapshots"]["time_first"], sec["Snapshots"]["delta_time"],
-                                       tl.time_begin, tl.time_end)
+            self.out_times = self.snapshot_times()
             self.stat_times = _schedule(stats_cfg["time_first"], stats_cfg["delta_time"], tl.time_begin, tl.time_end)
             resume_step = None
         if root:
@@ -574,6 +649,7 @@ class Simulation:
                 info["Number of MPI ranks"] = domain.size
             steps_file = TimestepsFile(self.output_dir / f"{stats_cfg['timestep_file_name']}.txt", info=info,
                                        overwrite=self.overwrite, resume_step=resume_step)
+            self.write_parameter_files()
         else:
             stats_file = steps_file = _NoFile()
         if domain.comm is not None:
