@@ -664,19 +664,19 @@ def _validate(schema: Section, values: dict, sources: _Sources, unused: _Unused)
 
 def _resolve_scheme(raw: dict, scheme: str | None, default_scheme: str | None,
                     scheme_lookup: Callable[[str], Any], sources: _Sources) -> tuple[str, Any]:
-    """The scheme name (``--scheme`` > ``Scheme:name`` > default) and the looked-up scheme."""
+    """The scheme name (``--scheme`` > ``Scheme:name`` > default) and the looked-up scheme; with no
+    default, ``scheme_lookup(None)`` gives the registry's default scheme."""
     given = _validate(SECTIONS["Scheme"], _section_values(raw, "Scheme", sources), sources,
                       _Unused(sources))
     if scheme is not None:
         name, where, note = scheme, "--scheme", ""
     elif given["name"] is not None:
         name, where, note = given["name"], sources("Scheme", "name"), ""
-    elif default_scheme is not None:
-        name, where, note = default_scheme, sources.path, " (the default)"
     else:
-        raise ConfigError(f"{sources.path}: no hydro scheme: give Scheme:name or --scheme")
+        name, where, note = default_scheme, sources.path, " (the default)"
     try:
-        return name, scheme_lookup(name)
+        found = scheme_lookup(name)
+        return (found.name if name is None else name), found
     except KeyError as exc:
         raise ConfigError(f"{where}: Scheme:name = {name!r}{note}: "
                           f"{_lookup_message(exc, name, 'scheme')}") from None

@@ -201,7 +201,10 @@ def default_scheme() -> str:
     return defaults[0]
 
 
-def get_scheme(name: str) -> Scheme:
+def get_scheme(name: str | None) -> Scheme:
+    """The registered scheme `name` (None: the default scheme); UnknownSchemeError otherwise."""
+    if name is None:
+        name = default_scheme()
     schemes = registry()
     if name in schemes:
         return schemes[name]

@@ -196,7 +196,8 @@ def test_swift_parameter_file_runs_with_warnings(write):
     every key they hold is listed as unused with the reason."""
     path = write(SWIFT_SOD)
     with pytest.warns(ConfigWarning) as record:
-        scene = load_scene(path, scheme_lookup=scheme_lookup, problem_lookup=problem_lookup)
+        scene = load_scene(path, scheme_lookup=scheme_lookup, problem_lookup=problem_lookup,
+                           default_scheme="traditional", scheme_keys=SCHEME_KEYS)
     assert scene.get("TimeIntegration", "dt_min") == 1e-7
     assert type(scene.get("TimeIntegration", "dt_min")) is float
     assert scene.get("InitialConditions", "periodic") is True

@@ -92,7 +92,7 @@ def test_mpi_views_and_gather_are_counted():
 MEASURE = """
 import json, resource, sys
 from pathlib import Path
-import drivers.cli, h5py, schemes.traditional.hydro, sphcore.simulation
+import drivers.cli, h5py, schemes.traditional._loops, sphcore.simulation
 from drivers.run import load
 from drivers.cli import build_parser
 from sphcore.memory import scene_memory
