@@ -90,26 +90,31 @@ def test_mpi_views_and_gather_are_counted():
 
 
 MEASURE = """
-import json, resource, sys
+import json, sys
 from pathlib import Path
 import drivers.cli, h5py, schemes.traditional.hydro, sphcore.simulation
 from drivers.run import load
 from drivers.cli import build_parser
 from sphcore.memory import scene_memory
+
+def status_kib(key):
+    line = next(l for l in Path("/proc/self/status").read_text().splitlines() if l.startswith(key))
+    return int(line.split()[1]) * 1024
+
 argv = sys.argv[1:]
 estimate, _ = scene_memory(load(build_parser().parse_args(argv)), threads=1)
-before = int(Path("/proc/self/statm").read_text().split()[1]) * resource.getpagesize()
+before = status_kib("VmRSS:")
 assert drivers.cli.main(argv) == 0
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-print(json.dumps({"estimate": estimate.total, "grown": peak - before}))
+print(json.dumps({"estimate": estimate.total, "grown": status_kib("VmHWM:") - before}))
 """
 
 
 @pytest.mark.parametrize("resolution, particles", [(32, 18432), (48, 62208)])
 def test_estimate_is_within_a_factor_1_5_of_the_measured_peak(tmp_path, resolution, particles):
-    """A 3D Sod run of two steps in a child process: its peak resident memory (ru_maxrss) less what
-    the process held before the run (the interpreter and the libraries, already loaded) is the
-    memory the run added. The estimate counts the arrays the run holds; the process also holds
+    """A 3D Sod run of two steps in a child process: its peak resident memory (VmHWM, the child's
+    own high-water mark: getrusage's ru_maxrss would carry the forking pytest process's over the
+    exec) less what the process held before the run (the interpreter and the libraries, already
+    loaded) is the memory the run added. The estimate counts the arrays the run holds; the process also holds
     allocator slack, HDF5 buffers and modules imported later, and frees temporaries between the
     steps, so the two differ, but by less than a factor 1.5 either way (0.8 to 1.0 was measured at
     these sizes). At these sizes the run's arrays (10 and 35 MiB) outweigh the process's other
