@@ -75,7 +75,8 @@ def _check_memory(scene, domain) -> None:
         machine = domain.comm.Split_type(MPI.COMM_TYPE_SHARED)
         share = machine.size / domain.size
         machine.Free()
-    check_memory(*found, share=share)
+    estimate, where = found
+    check_memory(estimate, f"{scene.path}: InitialConditions: {where}", share=share)
 
 
 class Simulation:
