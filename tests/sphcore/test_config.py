@@ -391,7 +391,7 @@ BAD_PATCH = [  # (id, patch of GOOD, expected message after the path)
     ("wrong-type-bool-as-number", {"SPH:CFL_condition": True},
      r": SPH:CFL_condition = 'true': expected a finite number > 0 and < 1$"),
     ("wrong-type-int-as-float-text", {"SPH:max_ghost_iterations": "3O"},
-     r": SPH:max_ghost_iterations = '3O': expected an integer > 10$"),
+     r": SPH:max_ghost_iterations = '3O': expected an integer > 10 and <= 10000$"),
     ("wrong-type-bool", {"InitialConditions:periodic": 2},
      r": InitialConditions:periodic = 2: expected a boolean \(0, 1, true or false\)$"),
     ("wrong-type-int", {"SPH:max_ghost_iterations": 30.5},

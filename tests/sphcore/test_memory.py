@@ -35,7 +35,11 @@ def test_particle_count_is_the_generators(name, dim):
     generators that cut a region out an upper bound within a factor 2 (the region is a square or
     sphere inside its lattice's box)."""
     module = PROBLEMS[name]
-    params = {"resolution": 16} if name != "sod_shock" or dim == 1 else {"resolution": {2: 32, 3: 8}[dim]}
+    params = {"resolution": 16}
+    if name == "sod_shock" and dim > 1:
+        params = {"resolution": {2: 32, 3: 8}[dim]}
+    if name == "vacuum" and dim > 1:          # its glass tiles need a multiple of 32
+        params = {"resolution": 32}
     made = module.generate(dim, **params).n
     counted = particle_count(module, dim, params)
     if name in CUT:
