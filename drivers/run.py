@@ -162,7 +162,10 @@ def _run(args, domain=None) -> int:
 def dry_run_report(sim) -> list[str]:
     """What a run of `sim` would do, one line per fact (printed by `sph run --dry-run` after the
     particles, scheme and effects): the snapshots, the statistics, the output folder and the
-    time-line. Further facts of the plan (the expected memory) are further lines of this list."""
+    time-line, and the expected memory (the estimate a run checks before its particles exist)."""
+    from sphcore.memory import scene_memory
+    from sphcore.openmp import has_openmp, max_threads
+
     sec = sim.scene.sections
     times = sim.snapshot_times()
     basename = sec["Snapshots"]["basename"]
@@ -177,7 +180,16 @@ def dry_run_report(sim) -> list[str]:
             f"{stats['delta_time']:g} ({stats['energy_file_name']}.txt, {stats['timestep_file_name']}.txt) "
             f"in {sim.output_dir}/",
             f"time-line: t = {sim.timeline.time_begin:g} to {sim.timeline.time_end:g}, "
-            f"dt in [{sec['TimeIntegration']['dt_min']:g}, {sec['TimeIntegration']['dt_max']:g}]"]
+            f"dt in [{sec['TimeIntegration']['dt_min']:g}, {sec['TimeIntegration']['dt_max']:g}]",
+            memory_line(scene_memory(sim.scene, threads=max_threads() if has_openmp() else 1,
+                                     ranks=sim.domain.size))]
+
+
+def memory_line(found) -> str:
+    """The dry run's line of the memory estimate (found: scene_memory's answer, or None)."""
+    if found is None:
+        return "expected memory: not estimated (the particle count is not known before the run)"
+    return f"expected memory: about {found[0].describe()}"
 
 
 def _write_json(path: Path, data: dict) -> None:

@@ -6,7 +6,10 @@ import h5py
 import numpy as np
 
 from drivers.cli import main
+from sphcore.memory import scene_memory
+from sphcore.openmp import max_threads
 from sphcore.parameter_file import read_parameter_file
+from sphcore.scenes import load as load_scene_file
 
 ROOT = Path(__file__).resolve().parents[2]
 SOD = str(ROOT / "configs/sod_shock_1d.yml")
@@ -50,8 +53,9 @@ def test_used_parameters_reproduce_the_run(tmp_path):
 
 
 def test_dry_run_reports_and_writes_the_parameter_files(tmp_path, capsys):
-    """--dry-run prints the particles, scheme, effects and outputs, writes the two parameter files
-    and nothing else, and exits 0."""
+    """--dry-run prints the particles, scheme, effects, outputs and the memory estimate a run checks
+    (sphcore.memory.scene_memory: the same bytes), writes the two parameter files and nothing else,
+    and exits 0."""
     out = tmp_path / "dry"
     assert main(["run", SOD, "--output-dir", str(out), "--dry-run", *SMALL]) == 0
     text = capsys.readouterr().out
@@ -59,6 +63,9 @@ def test_dry_run_reports_and_writes_the_parameter_files(tmp_path, capsys):
     assert "simulating hydrodynamics; not simulating cooling" in text
     assert "would write 3 snapshot(s) sodShock_0000.hdf5 to sodShock_0002.hdf5 at t = 0 to 0.02" in text
     assert "no step taken" in text
+    estimate, _ = scene_memory(load_scene_file(SOD, ["InitialConditions:resolution=200"]),
+                               threads=max_threads())
+    assert f"expected memory: about {estimate.describe()}" in text
     assert sorted(p.name for p in out.iterdir()) == ["unused_parameters.yml", "used_parameters.yml"]
 
 
