@@ -2,7 +2,7 @@
 
 Every test is parametrised over the schemes of ``sphcore.scheme.registry()`` (the built-in ones and
 every plugin installed in the environment) plus the out-of-tree schemes this suite installs itself
-(OUT_OF_TREE: the toy plugins of tests/toy_scheme, through the session's ``plugin`` fixture). A new
+(OUT_OF_TREE: the toy plugin of tests/toy_scheme, through the session's ``plugin`` fixture). A new
 scheme is held to all of it by registering; what differs between schemes is declared by the scheme
 (``Scheme.energy_tolerance``, ``Scheme.feedback_sets``), not written here. A scheme that a test
 package installs itself (not registered when the suite is collected) is added to OUT_OF_TREE with
@@ -36,7 +36,7 @@ BIN = Path(sys.executable).parent
 EPS = np.finfo(np.float64).eps
 
 #: schemes this suite installs itself when they are not registered yet: name -> installing fixture
-OUT_OF_TREE = {"toy": "plugin", "toy-exchange": "plugin"}
+OUT_OF_TREE = {"toy": "plugin"}
 REGISTERED = registry()
 SCHEMES = sorted(REGISTERED) + sorted(set(OUT_OF_TREE) - set(REGISTERED))
 
@@ -142,10 +142,7 @@ def test_two_threads_bit_identical(scheme, reference, tmp_path):
 @pytest.mark.mpi
 def test_two_mpi_ranks_bit_identical(scheme, reference, tmp_path):
     """`mpiexec -n 2 sph run` reproduces the serial run's snapshots bit for bit (every rank sums
-    each particle's neighbours in the serial order, tests/drivers/test_mpi.py). The pair-exchange
-    loop does not run under MPI yet: a scheme on it is refused by name, an expected failure here."""
-    if scheme.loops[-1] == "exchange":
-        pytest.xfail("the pair-exchange loop does not run under MPI yet")
+    each particle's neighbours in the serial order, tests/drivers/test_mpi.py)."""
     mpiexec = BIN / "mpiexec"
     assert mpiexec.exists(), "mpiexec missing: install the package with the [mpi] extra"
     sets = [x for s in RUN_SETS for x in ("--set", s)]

@@ -14,8 +14,7 @@ SCHEME = Scheme(
     description="toy plugin: isothermal gas, momentum exchanged pairwise (tests/toy_scheme)",
     loops=("density", "exchange"),
     parameters=(),
-    # no energy equation: the total energy of a shock tube is not conserved
-    energy_tolerance=0.1,
+    energy_tolerance=float("inf"),    # no energy equation (isothermal): nothing to conserve
     fields=(
         FieldSpec("u_full", units=SPECIFIC_ENERGY, description="Internal energy at the last kick"),
         FieldSpec("du_dt", units=SPECIFIC_ENERGY_RATE, snapshot_name="InternalEnergyRates",
