@@ -13,8 +13,6 @@ import importlib
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 
-import numpy as np
-
 from .config import ParamSpec
 from .fields import FieldSpec
 
@@ -93,10 +91,6 @@ class Scheme:
         return BoundScheme(self, particles, kernel, core_params, full, gamma)
 
 
-def _indices(idx) -> np.ndarray:
-    return np.ascontiguousarray(np.atleast_1d(idx), dtype=np.intc)
-
-
 class BoundScheme:
     """A scheme attached to one particle set: the integrator's only handle on the hydro physics."""
 
@@ -154,20 +148,20 @@ class BoundScheme:
 
     def energy_rate(self, idx):
         """du/dt of particles idx from the last force loop and the effects [energy per mass per time]."""
-        return self._mod.run_energy_rate(self._state, _indices(idx))
+        return self._mod.run_energy_rate(self._state, idx)
 
     def full_energy(self, idx):
         """Specific internal energy of particles idx at their last kick."""
-        return self._mod.run_full_energy(self._state, _indices(idx))
+        return self._mod.run_full_energy(self._state, idx)
 
     def add_energy_rate(self, idx, du_dt):
         """Add an effect's du/dt (cooling) to particles idx, in the scheme's own variable."""
-        self._mod.run_add_energy_rate(self._state, _indices(idx), du_dt)
+        self._mod.run_add_energy_rate(self._state, idx, du_dt)
 
     def feedback_reset(self, indices, u_new):
         """Inject energy: set the specific internal energy of particles `indices` to `u_new` with the
         scheme's feedback reset (switches, pressure, signal velocity)."""
-        self._mod.run_feedback_reset(self._state, _indices(indices), u_new)
+        self._mod.run_feedback_reset(self._state, indices, u_new)
 
     def refit(self, tree):
         self._mod.refit(self._state, tree)
