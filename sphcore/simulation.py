@@ -53,10 +53,6 @@ def load_initial_conditions(scene, units: UnitSystem, domain=None):
         module = problems.get_problem(ic["generator"])
         ics = module.generate(ic["dimension"], gamma=sph["adiabatic_index"], eta=sph["resolution_eta"],
                               **problems.scene_options(module, ic))
-        if domain.size > 1:
-            mine = share(ics.n, domain.part())
-            for name in ("x", "v", "m", "u", "h", "ids"):
-                setattr(ics, name, getattr(ics, name)[mine])
     else:
         path = Path(ic["file_name"])
         if not path.is_absolute() and not path.exists():
