@@ -116,7 +116,7 @@ def test_a_view_too_thin_is_widened_and_the_step_redone(tmp_path):
 def test_halo_margin_below_one_is_refused(tmp_path):
     done = sph(["run", "configs/sedov_3d.yml", "--output-dir", str(tmp_path), "--halo-margin", "0.8"], ranks=2)
     assert done.returncode == 2
-    assert done.stderr.count("option --halo-margin = '0.8': expected a finite number >= 1") == 1
+    assert done.stderr.count("option --halo-margin = 0.8: expected a finite number >= 1") == 1
     assert not list(tmp_path.glob("*.hdf5"))
 
 
