@@ -45,7 +45,7 @@ def non_synchronised(snap, time_end):
 def test_constant_acceleration_snapshots_write_v0_plus_g_t(scheme, tmp_path):
     """Uniform constant acceleration g = -2 on cold gas moving at v0 = 0.5 (cold_line),
     individual time-steps, outputs every 0.02 to t = 0.2 (end 0.21: no output at a dyadic fraction
-    of the run), none of them a synchronisation point: a
+    of the run), none of them a synchronisation point, and SWIFT's final snapshot at time_end: a
     constant acceleration is integrated exactly by the leapfrog, so every written velocity is
     v0 + g t to round-off. The time-steps differ through a constant cooling rate (1e-21, no floor)
     whose step limit 4e-5 u/rate puts the particles on 4e-4 and 1.6e-3, two bins apart (the CFL
@@ -60,13 +60,16 @@ def test_constant_acceleration_snapshots_write_v0_plus_g_t(scheme, tmp_path):
                 "Cooling:timestep_factor=4e-5", scheme=scheme)
     sim = Simulation(cfg, tmp_path, progress=False, ics=cold_line(v0=v0))
     summary = sim.run()
-    assert len(summary["snapshots"]) == 10
-    for path in summary["snapshots"]:
+    assert len(summary["snapshots"]) == 11      # ten outputs, and the final one at time_end
+    for k, path in enumerate(summary["snapshots"]):
         snap = read_snapshot(path)
         t = float(np.ravel(snap["header"]["Time"])[0])
         bins = snap["fields"]["TimeBins"]
         assert bins.max() > bins.min(), "the particles should be on different time-step bins"
-        assert non_synchronised(snap, t_end), t
+        if k < 10:
+            assert non_synchronised(snap, t_end), t
+        else:
+            assert t == pytest.approx(t_end, rel=1e-12)
         v = snap["fields"]["Velocities"]
         np.testing.assert_allclose(v[:, 0], v0 + g * t, rtol=0, atol=1e-12)
         assert np.all(v[:, 1:] == 0.0)
