@@ -17,6 +17,9 @@ from .config import ParamSpec
 from .fields import FieldSpec
 
 ENTRY_POINT_GROUP = "sphpkg.schemes"
+#: The package of the built-in schemes: its entry point is read first, so that another package
+#: registering a scheme of the same name cannot replace a built-in one.
+BUILTIN_PACKAGE = "schemes"
 #: The neighbour loops a scheme may run, in this order: density, optionally gradient, then either
 #: the one-sided force loop of SPH or the pair-exchange loop of conservative schemes.
 LOOPS = ("density", "gradient", "force", "exchange")
@@ -181,7 +184,8 @@ def registry() -> dict:
     """All schemes by name, from the entry points of ENTRY_POINT_GROUP (the package's own built-in
     schemes first)."""
     found = {}
-    for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.value.split(":")[0] != "schemes"):
+    builtin_first = lambda ep: ep.value.split(":")[0] != BUILTIN_PACKAGE   # noqa: E731
+    for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=builtin_first):
         for scheme in _declared(ep, ep.load()):
             found.setdefault(scheme.name, scheme)
     return found
