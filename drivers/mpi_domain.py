@@ -31,7 +31,10 @@ at the start). Only active particles and the copies they
 changed travel. After the density loop every rank checks that no h iteration, and no drifted
 support, outgrew the view; if one did, the active particles are restored, the view is rebuilt with
 a doubled margin and the stages are redone. Every particle sums its neighbours in the serial order,
-so the MPI result is bit-identical to the serial one, whatever the number of ranks.
+so the MPI result is bit-identical to the serial one, whatever the number of ranks. The
+pair-exchange loop of conservative schemes needs no increments sent back: each rank evaluates the
+pairs of its own particles itself, active copies as partners included, from the same bits as the
+partner's owner, so an own inactive particle receives what a remote active partner gives it.
 
 A rank that finishes a loop early does not wait for the others: the refresh before a gradient or
 force loop travels (in eagerly sent pieces, see `Exchange`) while the rank sums that loop for its
@@ -453,9 +456,6 @@ class MPIDomain:
         """Make the local view of the own particles `own` ((key, id) order, Morton keys `keys`):
         receive copies of the remote particles within reach, merge in curve order, and hand the
         integrator the own block of it."""
-        if sim.scheme.loops[-1] == "exchange":
-            raise RunError(f"scheme {sim.scheme.name!r}: the pair-exchange loop does not run under MPI "
-                           "yet (the copies' activity is not exchanged); run it on one rank")
         gamma = sim.kernel.gamma
         H = gamma * own.h
         h_min = self.min(float(own.h.min()) if own.n else np.inf)
@@ -558,9 +558,14 @@ class MPIDomain:
         drift = 2.0 * (sim.drift_since_sort - v.drift0)      # two particles' drift since the build
         held = saved                                         # the active rows as their copies hold them
         pending = None                                       # a refresh under way
+        exchange = sim.scheme.exchanges_pairs
         for k, stage in enumerate(stages):
             uncovered = 0
-            if stage in ("gradient", "force") and pending is not None and act.size:
+            if stage == "force" and exchange:
+                if pending is not None and not self._finish_refresh(pending):
+                    return False
+                self._exchange_sums(sim, act)
+            elif stage in ("gradient", "force") and pending is not None and act.size:
                 inner = v.interior[np.asarray(active, dtype=np.int64)]
                 if inner.any():
                     self._interior_sums(sim, act[inner], stage)
@@ -592,6 +597,21 @@ class MPIDomain:
                 if self._array_reduce(np.array([uncovered], dtype=np.int64), MPI.MAX)[0]:
                     return False
         return pending is None or self._finish_refresh(pending)
+
+    def _exchange_sums(self, sim, act) -> None:
+        """The pair-exchange loop of the view, once the copies are refreshed: every own particle
+        sums its pairs with an active member, the member a copy included, so an own inactive
+        particle receives the increments of a remote active partner (each side evaluates the pair
+        itself, in the serial order, from the same bits). A copy is active when its bin is at most
+        the largest bin active on any rank (its bin is current since the step summary)."""
+        v = self.view
+        bins = v.particles.time_bin
+        top = self.max(int(bins[act].max()) if act.size else -1)
+        lo, hi = v.start, v.start + sim.particles.n
+        copies = np.concatenate([np.arange(lo), np.arange(hi, v.particles.n)])
+        active = np.sort(np.concatenate([act, copies[bins[copies] <= top]])).astype(np.int32)
+        if active.size:
+            sim.run_stage(v.hydro, v.tree, active, "force", own=(lo, hi))
 
     def _interior_sums(self, sim, act, stage) -> None:
         """The gradient sums (without prepare_force) or the force loop of interior active

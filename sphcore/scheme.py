@@ -48,6 +48,9 @@ class Scheme:
     energy_tolerance        bound on max |E(t) - E(0)| / E(0) of the total energy on a small Sod
                             shock tube with global time-steps (the contract suite holds it)
     feedback_sets           (field, value) pairs that feedback_reset sets besides the energy
+    pending_momentum        pair-exchange loop: the declared 3-component field [M L / t] holding
+                            the momentum a particle's pairs gave it since its last kick (the total
+                            momentum is sum m v_full plus this)
     default                 the scheme of a scene that names none (one registered scheme says so)
     check_parameters        optional f(params) called at binding for checks across parameters
                             (warnings); each parameter alone is validated by its ParamSpec
@@ -65,12 +68,27 @@ class Scheme:
     feedback_sets: tuple[tuple[str, float], ...] = ()
     default: bool = False
     check_parameters: object = None
+    pending_momentum: str = ""
 
     def __post_init__(self):
         if tuple(self.loops) not in {("density", *middle, last) for middle in ((), ("gradient",))
                                      for last in ("force", "exchange")}:
             raise ValueError(f"scheme {self.name!r}: loops must run density, [gradient,] then force "
                              f"or exchange; got {self.loops}")
+        if self.exchanges_pairs:
+            declared = {f.name: f for f in self.fields}
+            spec = declared.get(self.pending_momentum)
+            if spec is None or spec.components != 3:
+                raise ValueError(f"scheme {self.name!r}: the pair-exchange loop needs pending_momentum, "
+                                 f"the name of a declared 3-component field; got {self.pending_momentum!r}")
+        elif self.pending_momentum:
+            raise ValueError(f"scheme {self.name!r}: pending_momentum is for the pair-exchange loop only")
+
+    @property
+    def exchanges_pairs(self) -> bool:
+        """True for a conservative scheme on the pair-exchange loop (which conserves momentum
+        with individual time-steps too)."""
+        return self.loops[-1] == "exchange"
 
     @property
     def module(self) -> str:
@@ -129,8 +147,14 @@ class BoundScheme:
         if "gradient" in self.scheme.loops:
             self._mod.run_prepare_force(self._state, active)
 
-    def force(self, tree, active):
-        self._mod.run_force(self._state, tree, active)
+    def force(self, tree, active, own=None):
+        """Force loop (or pair-exchange loop) of the active particles. `own` = (first, last), for
+        the pair-exchange loop under MPI: only particles first..last-1 sum their pairs, and
+        `active` includes the active copies of other ranks' particles."""
+        if own is None:
+            self._mod.run_force(self._state, tree, active)
+        else:
+            self._mod.run_force(self._state, tree, active, *own)
 
     def drift(self, dt: float, first: int = 0, last: int = -1) -> float:
         """Drift every particle by dt; returns the largest |v_full|^2 [internal units] of

@@ -191,10 +191,11 @@ class Simulation:
         self.particles = particles
         self.hydro = self.scheme.bind(particles, self.kernel, self.core_params, self.hydro.params, self.gamma)
 
-    def run_stage(self, hydro, tree, active, stage: str, h_seen=None, prepare: bool = True) -> None:
+    def run_stage(self, hydro, tree, active, stage: str, h_seen=None, prepare: bool = True,
+                  own=None) -> None:
         """One hydro stage (sphcore.domain.STAGES) of `hydro` for the active particles, timed.
         `prepare` false: the gradient sums only (an MPI rank sums its interior particles first);
-        stage "prepare_force" then finishes them."""
+        stage "prepare_force" then finishes them. `own`: see BoundScheme.force."""
         t0 = wallclock.perf_counter()
         if stage == "density":
             hydro.density(tree, active, h_seen)
@@ -205,7 +206,7 @@ class Simulation:
         elif stage == "prepare_force":
             hydro.prepare_force(active)
         else:
-            hydro.force(tree, active)
+            hydro.force(tree, active, own)
         timer = {"convert": "density", "prepare_force": "gradient"}.get(stage, stage)
         self.timers[timer] += wallclock.perf_counter() - t0
 

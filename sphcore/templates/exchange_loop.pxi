@@ -102,11 +102,16 @@ cdef int exchange_pass(Ctx* x, const TreeData* t, const int* groups, int n_group
     return -failed[0]
 
 
-def run_force(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
+def run_force(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active, int first=0,
+              int last=-1):
     """The pair-exchange loop for the active particles and their neighbours (refits the tree to
-    the converted H first)."""
+    the converted H first). Only particles first..last-1 (last = -1: to the end) sum their pairs:
+    under MPI that is the rank's own block of its view, and `active` holds the active copies too,
+    whose own inactive partners must receive their increments."""
     cdef Ctx* x = &state.x
     cdef int[::1] groups = active_groups(tree, active)
+    if last < 0:
+        last = x.c.n
     if groups.shape[0] == 0:
         return
     flags = state.flags
@@ -122,6 +127,10 @@ def run_force(SchemeState state, Tree tree, cnp.ndarray[int, ndim=1] active):
                 with gil:
                     raise MemoryError("exchange loop: out of memory for neighbour candidates")
         involved_arr = np.ascontiguousarray(marks_arr.any(axis=0).astype(np.uint8))
+        involved_arr[:first] = 0
+        involved_arr[last:] = 0
+        if not involved_arr.any():
+            return
         inv = involved_arr
         groups = active_groups(tree, np.flatnonzero(involved_arr).astype(np.int32))
         with nogil:

@@ -36,7 +36,8 @@ BIN = Path(sys.executable).parent
 EPS = np.finfo(np.float64).eps
 
 #: schemes this suite installs itself when they are not registered yet: name -> installing fixture
-OUT_OF_TREE = {"toy": "plugin"}
+#: (the toy plugin package registers an SPH scheme and a conservative one on the pair-exchange loop)
+OUT_OF_TREE = {"toy": "plugin", "toy-exchange": "plugin"}
 REGISTERED = registry()
 SCHEMES = sorted(REGISTERED) + sorted(set(OUT_OF_TREE) - set(REGISTERED))
 
@@ -93,20 +94,43 @@ def total_energy(p):
     return float(np.sum(p.m * (0.5 * np.sum(p.v ** 2, axis=1) + p.u)))
 
 
+def pair_momenta(sim):
+    """Each particle's momentum from one force loop of every particle: m a (force loop, per unit
+    time) or the momentum its pairs gave it (pair-exchange loop, over the step)."""
+    p = sim.particles
+    active = np.arange(p.n, dtype=np.int32)
+    if not sim.scheme.exchanges_pairs:
+        sim.hydro.force(sim.tree, active)
+        return p.m[:, None] * p.a_hydro
+    pending = p[sim.scheme.pending_momentum]
+    pending[:] = 0.0
+    sim.hydro.force(sim.tree, active)
+    return pending.copy()
+
+
+def total_momentum(sim):
+    """sum m v_full plus the momentum pairs gave but no kick has applied yet [M L / t]."""
+    p = sim.particles
+    momentum = (p.m[:, None] * p.v_full).sum(axis=0)
+    if sim.scheme.exchanges_pairs:
+        momentum += p[sim.scheme.pending_momentum].sum(axis=0)
+    return momentum
+
+
 # ------------------------------------------------------------------------------------------------
 
 def test_pair_momentum_conservation(scheme, tmp_path):
     """One force loop on a 3D lattice (512 particles) perturbed by 30 % of the spacing, with
     random velocities (Mach ~ 0.5, so the dissipation acts), random u and masses spread by 30 %,
-    all particles active on a global step: the pair forces are antisymmetric, so the total
-    m a cancels up to the round-off of each particle's sum. Each a_i sums about N_ngb pair terms,
-    each rounded to a relative eps, so |sum_i m_i a_i| <= 4 eps N_ngb sum_i m_i |a_i| (5.8e-14;
-    measured 3e-17 to 8e-17: the rounding errors add like a random walk)."""
+    all particles active on a global step: the pair forces are antisymmetric (a pair-exchange
+    scheme's two increments are equal and opposite), so the total cancels up to the round-off of
+    each particle's sum. Each particle sums about N_ngb pair terms, each rounded to a relative
+    eps, so |sum_i m_i a_i| <= 4 eps N_ngb sum_i m_i |a_i| (5.8e-14; measured 3e-17 to 8e-17:
+    the rounding errors add like a random walk)."""
     rng = np.random.default_rng(7)
     ics = lattice_ics(3, 8, u=rng.uniform(0.5, 2.0, 512), jitter=0.3, v_scale=0.5, mass_spread=0.3, seed=3)
     sim = make_sim(tmp_path, ics, [GLOBAL_STEPS], scheme=scheme.name)
-    p = sim.particles
-    ma = p.m[:, None] * p.a_hydro
+    ma = pair_momenta(sim)
     n_ngb = sim.kernel.neighbour_number(sim.scene.sections["SPH"]["resolution_eta"])
     residual = np.linalg.norm(ma.sum(axis=0)) / np.linalg.norm(ma, axis=1).sum()
     assert np.all(np.isfinite(ma)) and np.abs(ma).max() > 0.0
@@ -130,6 +154,31 @@ def test_uniform_lattice_at_rest_stays_at_rest(scheme, tmp_path):
     assert np.abs(p.v).max() <= a_bound * t and np.abs(p.a_hydro).max() <= a_bound
 
 
+def test_pair_exchange_conserves_momentum_with_individual_steps(scheme, tmp_path):
+    """A pair-exchange scheme gives both particles of a pair their equal and opposite increments,
+    the inactive one included, so on the comparison run (individual time-steps over several
+    bins) the total momentum, kicked plus pending, stays at its start value after every step.
+    The Sedov blast starts at rest (total exactly 0), so the bound is the round-off of the sums,
+    1e-13 of sum m |v_full|. A one-sided SPH force loop gives an inactive particle nothing, so
+    this holds for it only with global steps (test_pair_momentum_conservation)."""
+    if not scheme.exchanges_pairs:
+        pytest.skip(f"{scheme.name} runs the one-sided force loop")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConfigWarning)
+        scene = load_scene(RUN_CONFIG, RUN_SETS, scheme.name, scheme_lookup=get_scheme, problem_lookup=get_problem)
+    sim = Simulation(scene, tmp_path, overwrite=True, progress=False)
+    p = sim.particles
+    assert np.all(p.v == 0.0)
+    sim.initialise()
+    bins = set()
+    while sim.ti_current < MAX_NR_TIMESTEPS:
+        sim.advance()
+        bins.update(np.unique(p.time_bin).tolist())
+        scale = float(np.sum(p.m * np.linalg.norm(p.v_full, axis=1)))
+        assert np.all(np.abs(total_momentum(sim)) <= 1e-13 * scale), (sim.step, total_momentum(sim), scale)
+    assert len(bins) > 1 and scale > 0.0
+
+
 def test_two_threads_bit_identical(scheme, reference, tmp_path):
     """The loops accumulate into the active particle in a fixed neighbour order, so 2 OpenMP
     threads give every field of every snapshot bit for bit as 1 thread."""
@@ -140,13 +189,19 @@ def test_two_threads_bit_identical(scheme, reference, tmp_path):
 
 
 @pytest.mark.mpi
-def test_two_mpi_ranks_bit_identical(scheme, reference, tmp_path):
+@pytest.mark.parametrize("ranks", [2, 4])
+def test_mpi_ranks_bit_identical(scheme, reference, tmp_path, ranks):
     """`mpiexec -n 2 sph run` reproduces the serial run's snapshots bit for bit (every rank sums
-    each particle's neighbours in the serial order, tests/drivers/test_mpi.py)."""
+    each particle's neighbours in the serial order, tests/drivers/test_mpi.py; a pair-exchange
+    scheme's rank evaluates its own particles' pairs with active copies itself). 4 ranks (with
+    smaller domains, so more pairs across ranks) for the pair-exchange schemes, whose MPI path
+    differs from the SPH schemes' (those are run on 4 ranks in tests/drivers/test_mpi.py)."""
+    if ranks == 4 and not scheme.exchanges_pairs:
+        pytest.skip("4 ranks: the pair-exchange schemes (SPH schemes: tests/drivers/test_mpi.py)")
     mpiexec = BIN / "mpiexec"
     assert mpiexec.exists(), "mpiexec missing: install the package with the [mpi] extra"
     sets = [x for s in RUN_SETS for x in ("--set", s)]
-    done = subprocess.run([str(mpiexec), "-n", "2", str(BIN / "sph"), "run", str(RUN_CONFIG), "--scheme", scheme.name,
+    done = subprocess.run([str(mpiexec), "-n", str(ranks), str(BIN / "sph"), "run", str(RUN_CONFIG), "--scheme", scheme.name,
                            "--output-dir", str(tmp_path), "--no-progress", "--threads", "1", *sets],
                           capture_output=True, text=True, timeout=600, cwd=ROOT,
                           env={**os.environ, "OMP_NUM_THREADS": "1"})
@@ -172,6 +227,8 @@ def test_energy_conservation_on_sod(scheme, tmp_path):
     variable, is not integration: ANARCHY-PE's is -1.2e-3 at this resolution). What is left is the
     KDK integration error at the shock, first order in dt; each scheme declares about twice what it
     measured here (the number is written beside its declaration)."""
+    if not np.isfinite(scheme.energy_tolerance):
+        pytest.skip(f"{scheme.name} has no energy equation (its declared energy_tolerance is infinite)")
     sim = Simulation(scene_for(["InitialConditions:resolution=200", GLOBAL_STEPS], scheme.name), tmp_path,
                      overwrite=True, progress=False)
     with warnings.catch_warnings():

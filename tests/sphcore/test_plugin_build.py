@@ -89,3 +89,18 @@ def test_registered_schemes_build_from_their_folder(name):
     folder = scheme_folder(scheme)
     text = generate_module(scheme, (folder / "hydro.pxi").read_text())
     assert (folder / "_loops.pyx").read_text() == text
+
+
+def test_pair_exchange_scheme_declares_its_pending_momentum():
+    """A pair-exchange scheme names the 3-component field holding the momentum its pairs gave a
+    particle since its last kick (the total momentum needs it); an SPH scheme names none."""
+    pending = FieldSpec("dp", components=3)
+    Scheme(name="e", package="e", loops=("density", "exchange"), fields=(pending,), parameters=(),
+           pending_momentum="dp")
+    with pytest.raises(ValueError, match="scheme 'e': the pair-exchange loop needs pending_momentum"):
+        Scheme(name="e", package="e", loops=("density", "exchange"), fields=(pending,), parameters=())
+    with pytest.raises(ValueError, match="needs pending_momentum"):
+        Scheme(name="e", package="e", loops=("density", "exchange"), fields=(FieldSpec("dp"),),
+               parameters=(), pending_momentum="dp")
+    with pytest.raises(ValueError, match="pending_momentum is for the pair-exchange loop only"):
+        Scheme(name="s", package="s", fields=(pending,), parameters=(), pending_momentum="dp")

@@ -103,43 +103,6 @@ def test_sod_runs_with_the_plugin(plugin, tmp_path):
     assert err["L1_rho"] < 0.04 and err["L1_v"] < 0.1, err
 
 
-def run_exchange_sod(tmp_path, threads):
-    """The 1D Sod (resolution 200, t = 0.05) with the toy-exchange scheme on `threads` threads:
-    (momentum at the start, at the end, sum m |v|, the particle set)."""
-    from sphcore.openmp import max_threads, set_num_threads
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ConfigWarning)
-        scene = load_scene(SCENE_1D, ["InitialConditions:resolution=200", "TimeIntegration:time_end=0.05"],
-                           scheme="toy-exchange", scheme_lookup=get_scheme, problem_lookup=get_problem)
-    before = max_threads()
-    set_num_threads(threads)
-    try:
-        sim = Simulation(scene, tmp_path / f"t{threads}", overwrite=True, progress=False)
-        p = sim.particles
-        momentum = lambda: (p.m[:, None] * p.v_full + p.dp).sum(axis=0)
-        start = momentum()
-        sim.run()
-        return start, momentum(), float(np.sum(p.m * np.linalg.norm(p.v_full, axis=1))), p
-    finally:
-        set_num_threads(before)
-
-
-def test_exchange_loop_conserves_momentum_with_individual_steps(plugin, tmp_path):
-    """The pair-exchange loop (toy-exchange plugin, registered by the same package): every pair's
-    two momentum increments are equal and opposite to the bit and the inactive partner receives
-    its own, so with individual time-steps (the Sod tube uses three bins) the total momentum,
-    kicked plus pending, stays zero to round-off (measured 2.8e-15 of sum m |v|; asserted 1e-13),
-    and 1 and 2 threads give the same bits."""
-    start, end, scale, p = run_exchange_sod(tmp_path, 1)
-    assert len(np.unique(p.time_bin)) > 1
-    assert np.all(np.abs(start) == 0.0)
-    assert np.all(np.abs(end) < 1e-13 * scale), (end, scale)
-    _, _, _, p2 = run_exchange_sod(tmp_path, 2)
-    for name in ("x", "v_full", "dp", "rho", "h"):
-        assert np.array_equal(p[name], p2[name]), name
-
-
 def test_uninstall_removes_the_scheme(plugin):
     """pip uninstall takes the scheme out of the registry again (last test of the module)."""
     plugin.uninstall()

@@ -15,6 +15,7 @@ SCHEME = Scheme(
     loops=("density", "exchange"),
     parameters=(),
     energy_tolerance=float("inf"),    # no energy equation (isothermal): nothing to conserve
+    pending_momentum="dp",
     fields=(
         FieldSpec("u_full", units=SPECIFIC_ENERGY, description="Internal energy at the last kick"),
         FieldSpec("du_dt", units=SPECIFIC_ENERGY_RATE, snapshot_name="InternalEnergyRates",
