@@ -1,8 +1,9 @@
 cdef enum:
-    # Raise whenever CoreFields, CoreParams, Kernel or TreeData change layout, or the neighbour
-    # search the loop templates cimport changes: compiled plugins check it at run time (a plugin
-    # built against older .pxd files would read wrong memory or miss functions).
-    CORE_ABI_VERSION = 4
+    # Raise whenever CoreFields, CoreParams, Kernel or TreeData change layout, the neighbour
+    # search the loop templates cimport changes, or the entries of the generated module that the
+    # bound scheme calls change: compiled plugins check it at run time (a plugin built against
+    # older files would read wrong memory or miss functions).
+    CORE_ABI_VERSION = 5
 
 # C view of the particle set's core fields, handed to every compiled loop (raw pointers into the
 # ParticleSet's arrays, which are never reallocated: reordering happens in place).
