@@ -494,10 +494,8 @@ class Simulation:
 
     def _entropy_to_energy(self, active):
         """SWIFT's entropy ICs: u = A rho^(gamma - 1) / (gamma - 1) from the ICs' entropies A and
-        the first densities (which do not depend on u)."""
-        if self.domain.size > 1:
-            raise RunError("entropy ICs ('Header/Flag_Entropy_ICs' = 1) are read on one process only; "
-                           "run without MPI or convert them to internal energies")
+        the first densities (which do not depend on u). Under MPI the copies get the converted u
+        with the next loops' refresh, like every field the loops changed."""
         self.domain.loops(self, active, ("density",))
         p = self.particles
         p.u[:] = p.u * p.rho ** (self.gamma - 1.0) / (self.gamma - 1.0)

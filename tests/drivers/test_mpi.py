@@ -128,10 +128,15 @@ def test_feedback_and_limiter_match_serial(tmp_path):
     assert summary["limited"] > 0
 
 
-def test_ic_file_read_in_slices(tmp_path):
-    """A SWIFT IC file: each rank reads only its slice; the run matches the serial one."""
+@pytest.mark.parametrize("entropy", [False, True])
+def test_ic_file_read_in_slices(tmp_path, entropy):
+    """A SWIFT IC file: each rank reads only its slice; the run matches the serial one. With
+    Flag_Entropy_ICs = 1 too (the values are entropies, converted after the first density loop)."""
     ics = sedov_blast.generate(3, resolution=12)
     write_ic_file(tmp_path / "sedov.hdf5", ics)
+    if entropy:
+        with h5py.File(tmp_path / "sedov.hdf5", "r+") as f:
+            f["Header"].attrs["Flag_Entropy_ICs"] = np.array([1, 0, 0, 0, 0, 0], np.uint32)
     scene = (ROOT / "configs/sedov_3d.yml").read_text().replace("generator:  sedov_blast",
                                                                    "file_name: sedov.hdf5\n  # generator: none")
     lines = [line for line in scene.splitlines() if not line.strip().startswith(("resolution:", "layout:",
