@@ -93,6 +93,11 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("snapshot", **path())
     plot.add_argument("-o", "--output", **path(), help="PNG path (default: the snapshot's name with .png)")
     plot.add_argument("--problem", **one_of(_problems), help="problem name when the snapshot does not record its generator")
+    plot.add_argument("--image", action="store_true",
+                      help="also write a map (NAME_image.png beside the profile plot): the projected density "
+                           "of a 3D snapshot, the density of a 2D one")
+    plot.add_argument("--pixels", **number(int, minimum=8, maximum=8192), default=512,
+                      help="pixels per side of the --image map (default: 512)")
 
     compare = sub.add_parser("compare", help="run a scene for several schemes, knob values and resolutions; "
                                              "tables and plots of error against cost")

@@ -123,7 +123,7 @@ def read_snapshot(path) -> dict:
     """Read a SWIFT-format snapshot with plain h5py (for plotting and tests).
 
     Returns ``{"fields": {SWIFT dataset name: array}, "header": {...}, "units": {...},
-    "parameters": {"Section:key": str}, "hydro_scheme": {...}}``; length-1 attributes are unwrapped
+    "parameters": {"Section:key": str}, "hydro_scheme": {...}, "runtime": {...}}``; length-1 attributes are unwrapped
     to scalars and strings decoded. Field values are in the file's (internal) units.
     """
     path = os.fspath(path)
@@ -136,7 +136,8 @@ def read_snapshot(path) -> dict:
     with f:
         out = {key: _read_attrs(f[group]) if group in f else {}
                for key, group in (("header", "Header"), ("units", "Units"),
-                                  ("parameters", "Parameters"), ("hydro_scheme", "HydroScheme"))}
+                                  ("parameters", "Parameters"), ("hydro_scheme", "HydroScheme"),
+                               ("runtime", "RuntimePars"))}
         out["fields"] = {name: dset[...] for name, dset in f["PartType0"].items()} if "PartType0" in f else {}
     return out
 
