@@ -14,7 +14,7 @@ import tempfile
 
 from sphcore.openmp import has_openmp, set_num_threads
 from sphcore.scenes import load
-from sphcore.scheme import get_scheme
+from sphcore.scheme import get_scheme, registry
 from sphcore.simulation import Simulation
 
 SCENE = Path(__file__).resolve().parent.parent / "configs" / "sod_shock_3d.yml"
@@ -88,7 +88,7 @@ def sedov_steps(scheme: str, out: Path, resolution: int) -> list:
 
 
 def bench_command(args) -> int:
-    schemes = [s for s in args.schemes.split(",") if s]
+    schemes = [s for s in args.schemes.split(",") if s] if args.schemes else sorted(registry())
     resolutions = [int(r) for r in args.resolutions.split(",") if r]
     threads = [int(t) for t in args.threads.split(",") if t] if has_openmp() else [1]
     lines = ["# sph bench", "",

@@ -25,6 +25,8 @@ from pathlib import Path
 
 import yaml
 
+from sphcore.scheme import registry
+
 SEDOV = Path(__file__).resolve().parent.parent / "configs" / "sedov_3d.yml"
 BIN = Path(sys.executable).parent
 LOOPS = ("density", "gradient", "force")
@@ -76,7 +78,7 @@ def paired_speedup(serial_walls, walls) -> float:
 
 
 def mpi_bench_command(args) -> int:
-    schemes = [s for s in args.schemes.split(",") if s]
+    schemes = [s for s in args.schemes.split(",") if s] if args.schemes else sorted(registry())
     ranks = [int(r) for r in args.ranks.split(",") if r]
     if any(r > 1 for r in ranks) and not (BIN / "mpiexec").exists():
         print(f"sph: error: no mpiexec beside {sys.executable}; install the package with the [mpi] extra",

@@ -139,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
                             "the tolerances); the other invariants still stop a run")
 
     bench = sub.add_parser("bench", help="measure particle-updates per second and the neighbour search")
-    bench.add_argument("--schemes", **list_of(str, _schemes), default="traditional,sphenix,anarchy-pe", help="comma-separated scheme names")
+    bench.add_argument("--schemes", **list_of(str, _schemes), help="comma-separated scheme names (default: every registered scheme)")
     bench.add_argument("--resolutions", **list_of(int, minimum=1), default="32,64", help="3D Sod resolutions (particles per tile side)")
     bench.add_argument("--threads", **list_of(int, **THREADS), default="1,2", help="comma-separated thread counts")
     bench.add_argument("--steps", **number(int, minimum=1), default=9, help="timed steps per configuration")
