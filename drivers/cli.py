@@ -153,7 +153,16 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--mpi-resolution", **number(int, minimum=1), default=48, help="with --mpi: 3D Sedov resolution")
     bench.add_argument("--mpi-time-end", **number(float, **POSITIVE), default=None,
                        help="with --mpi: end time of the runs (default: the scene's, t = 0.05)")
-    bench.add_argument("--repeats", **number(int, minimum=1), default=5, help="with --mpi: runs per configuration (median)")
+    bench.add_argument("--repeats", **number(int, minimum=1), default=5,
+                       help="with --mpi or --swift: runs per configuration (median)")
+    bench.add_argument("--swift", **path(), metavar="PATH",
+                       help="instead: a SWIFT binary and this package on the same IC and parameter files "
+                            "(3D Sod at --resolutions, 3D Sedov at --sedov-resolution), taking turns; "
+                            "--schemes names the one scheme to compare")
+    bench.add_argument("--swift-hydro", metavar="NAME", help="with --swift: the hydro scheme the SWIFT binary was "
+                                                             "built with, for the report (default: the scheme)")
+    bench.add_argument("--swift-timeout", **number(float, **POSITIVE), default=3600.0,
+                       help="with --swift: seconds one run may take (default: 3600)")
     bench.add_argument("--ceiling-phases", **number(int, minimum=0), default=500,
                        help="with --mpi: phases of the machine's ceiling (equal work per rank, an allreduce "
                             "after each phase; 0: skip it)")
@@ -222,6 +231,14 @@ def _command(args) -> int:
     if args.mpi:
         from drivers.bench_mpi import mpi_bench_command
         return mpi_bench_command(args)
+    if args.swift:
+        from drivers.bench_swift import swift_bench_command
+        schemes = [s for s in (args.schemes or "").split(",") if s]
+        if len(schemes) != 1:
+            print("sph: error: --swift compares one scheme with the SWIFT binary: name it with --schemes "
+                  "(the scheme the binary was built with, e.g. --schemes sphenix)", file=sys.stderr)
+            return 2
+        return swift_bench_command(args, schemes[0], [int(t) for t in args.threads.split(",") if t])
     from drivers.bench import bench_command
     return bench_command(args)
 
