@@ -43,6 +43,10 @@ def _cases() -> tuple:
 
 THREADS = {"minimum": 1, "maximum": MAX_THREADS}
 POSITIVE = {"minimum": 0.0, "exclusive_minimum": True}
+#: SWIFT's --with-hydro choices (for the report of `sph bench --swift`)
+SWIFT_HYDRO_SCHEMES = ("gadget2", "minimal", "pressure-entropy", "pressure-energy", "pressure-energy-monaghan",
+                       "phantom", "gizmo-mfv", "gizmo-mfm", "shadowswift", "planetary", "remix", "sphenix",
+                       "gasoline", "anarchy-pu")
 
 
 def _add_scene_options(p: argparse.ArgumentParser) -> None:
@@ -159,7 +163,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="instead: a SWIFT binary and this package on the same IC and parameter files "
                             "(3D Sod at --resolutions, 3D Sedov at --sedov-resolution), taking turns; "
                             "--schemes names the one scheme to compare")
-    bench.add_argument("--swift-hydro", metavar="NAME", help="with --swift: the hydro scheme the SWIFT binary was "
+    bench.add_argument("--swift-hydro", **one_of(lambda: SWIFT_HYDRO_SCHEMES), metavar="NAME", help="with --swift: the hydro scheme the SWIFT binary was "
                                                              "built with, for the report (default: the scheme)")
     bench.add_argument("--swift-timeout", **number(float, **POSITIVE), default=3600.0,
                        help="with --swift: seconds one run may take (default: 3600)")
