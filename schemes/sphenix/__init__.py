@@ -55,6 +55,12 @@ SCHEME = Scheme(
                   doc="debug/ablation switch, not a SWIFT key: true (SWIFT) caps alpha_D at "
                       "diffusion_alpha_max (1 - max_ngb alpha_V / viscosity_alpha_max); false "
                       "caps it at diffusion_alpha_max only", c_name="limiter"),
+        ParamSpec("diffusion_pair_weight", str, "pressure",
+                  doc="debug/ablation switch, not a SWIFT key: the pair conduction coefficient "
+                      "alpha_D,ij; pressure (SWIFT) weights the two alpha_D by pressure, "
+                      "(P_i alpha_D,i + P_j alpha_D,j)/(P_i + P_j); mean takes the arithmetic mean "
+                      "(alpha_D,i + alpha_D,j)/2 of the original ANARCHY-style conduction",
+                  choices=("pressure", "mean"), c_name="pair_weight"),
     ),
     fields=(
         FieldSpec("u_full", units=SPECIFIC_ENERGY, description="Internal energy at the last kick"),

@@ -189,9 +189,10 @@ cdef inline void force_pair(Ctx* x, int i, int j, double r, const double* dx,
     a.a[0] -= mj * acc * dx[0]
     a.a[1] -= mj * acc * dx[1]
     a.a[2] -= mj * acc * dx[2]
-    # conduction: pressure-weighted alpha_D,ij folded into v_D,ij
+    # conduction: the pair coefficient alpha_D,ij (pressure-weighted, or the ablation's mean)
+    # folded into v_D,ij
     P_sum = a.P + P_j
-    if P_sum > 0.0:
+    if x.sp.pair_weight == PAIR_WEIGHT_PRESSURE and P_sum > 0.0:
         alpha_D_ij = (a.P * a.alpha_D + P_j * x.s.alpha_D[j]) / P_sum
     else:
         alpha_D_ij = 0.5 * (a.alpha_D + x.s.alpha_D[j])
