@@ -6,7 +6,8 @@
 # H_mass_fraction 1 and an ionisation temperature below 3187.5 K make mu = 0.5 everywhere (the spec's
 # T <-> u conversion, so the cooling floor is exactly the background u); n_H = 0.1 cm^-3.
 # Conduction-limiter study: --set SPH:diffusion_alpha_max=0 (no conduction, the reference) and
-# --set SPH:diffusion_limiter=0 (SPHENIX's ablation switch). Energy budget: statistics.txt (E_rad).
+# --set SPH:diffusion_limiter=0 and --set SPH:diffusion_pair_weight=mean (SPHENIX's ablation switches;
+# both: the original conduction). Energy budget: statistics.txt (E_rad, E_inj, E_floor).
 Scheme:
   name: sphenix
 

@@ -68,7 +68,7 @@ import numpy as np
 
 from sphcore.config import ConfigError, ConfigWarning, parse_override
 from sphcore.problems import get_problem
-from sphcore.run_files import STATISTICS_COLUMNS
+from sphcore.run_files import STATISTICS_COLUMNS, read_statistics
 from sphcore.scenes import load
 from sphcore.scheme import get_scheme, registry
 from sphcore.snapshot import read_snapshot
@@ -266,14 +266,6 @@ def run_dir_name(spec: RunSpec, key: str) -> str:
 
 
 # -- reading a finished run --------------------------------------------------------------------------
-
-def read_statistics(path: Path) -> dict:
-    """Columns of our (SWIFT-layout) statistics.txt by key (``E_kin``, ``mom_x``, ...), as arrays."""
-    data = np.loadtxt(path, comments="#", ndmin=2)
-    if data.shape[1] != len(STATISTICS_COLUMNS):
-        raise ValueError(f"{path}: {data.shape[1]} columns, expected {len(STATISTICS_COLUMNS)}")
-    return {key: data[:, i] for i, (key, _, _, _) in enumerate(STATISTICS_COLUMNS)}
-
 
 def conservation_errors(stats: dict) -> dict:
     """Energy, momentum and angular-momentum drifts over the run (see the module docstring)."""

@@ -3,7 +3,8 @@
 The column layouts follow SWIFT's ``statistics.c`` (40 columns, all in internal units, with a header of
 unit lines that ``swiftsimio.load_statistics`` parses) and ``engine_config.c``/``engine.c`` (timesteps).
 Columns of physics this code does not simulate (dark matter, stars, black holes, MHD, ...) are written as
-0 so that SWIFT's plotting scripts find every quantity at its usual column index.
+0 so that SWIFT's plotting scripts find every quantity at its usual column index. Two columns follow
+SWIFT's 40, for the energy budget: the injected energy E_inj and the energy the floors added, E_floor.
 """
 from __future__ import annotations
 
@@ -59,6 +60,10 @@ STATISTICS_COLUMNS = (
     ("H_mag", "Mag. Helicity", "Total Magnetic Helicity :: sum(A.B) in the simulation. ", "magnetic_helicity"),
     ("bh_bolometric_luminosity", "BH bol. lum.", "Total bolometric luminosity of the BHs. ", "power"),
     ("bh_jet_power", "BH jet power", "Total jet power of the BHs. ", "power"),
+    # not SWIFT's: the energy budget (sphcore.energy_budget), after SWIFT's columns
+    ("E_inj", "Inj. energy", "Total energy injected into the gas by feedback (physical). ", "energy"),
+    ("E_floor", "Floor energy", "Total energy the energy floors and the limits of the kicks added to "
+                                "the gas (negative: removed) (physical). ", "energy"),
 )
 _VECTOR_KEYS = ("com", "mom", "ang_mom")
 
@@ -93,6 +98,24 @@ def compute_statistics(particles: ParticleSet, *, gamma: float | None = None, co
     if gamma is not None:
         stats["entropy"] = sums[3]
     return stats
+
+
+def read_statistics(path) -> dict:
+    """Columns of a statistics.txt written by :class:`StatisticsFile` by key (``E_kin``, ``mom_x``,
+    ...), as arrays."""
+    data = np.loadtxt(path, comments="#", ndmin=2)
+    if data.shape[1] != len(STATISTICS_COLUMNS):
+        raise ValueError(f"{path}: {data.shape[1]} columns, expected {len(STATISTICS_COLUMNS)}")
+    return {key: data[:, i] for i, (key, _, _, _) in enumerate(STATISTICS_COLUMNS)}
+
+
+def energy_budget_residual(stats: dict) -> np.ndarray:
+    """Per statistics line: E(t) - E(0) - (E_inj - E_rad + E_floor)(t) + (E_inj - E_rad + E_floor)(0)
+    with E = E_kin + E_int + E_pot [energy]: what the budget does not explain (0 for a time
+    integration that conserves energy); ``stats`` as from :func:`read_statistics`."""
+    E = stats["E_kin"] + stats["E_int"] + stats["E_pot"]
+    sources = stats["E_inj"] - stats["E_rad"] + stats["E_floor"]
+    return (E - E[0]) - (sources - sources[0])
 
 
 class StatisticsFile:

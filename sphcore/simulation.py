@@ -18,6 +18,7 @@ import numpy as np
 
 from . import problems
 from .domain import SerialDomain
+from .energy_budget import EnergyLedger
 from .effects import effect_classes
 from .ic_file import read_ic_file, share
 from .ic_options import apply_ic_options
@@ -156,6 +157,7 @@ class Simulation:
                 for spec in cls.fields:
                     p.declare(spec)
                 self.effects.append(cls(sec[name], self))
+        self.ledger = EnergyLedger(p)
         self.core_params["u_min"] = max([u_min] + [getattr(e, "u_floor", 0.0) for e in self.effects])
         scheme_params = {q.name: sph[q.name] for q in self.scheme.parameters}
         self.hydro = self.scheme.bind(p, self.kernel, self.core_params, scheme_params, self.gamma)
@@ -269,10 +271,12 @@ class Simulation:
         return times + [tl.time_end]
 
     def statistics(self) -> dict:
-        """Conserved quantities for statistics.txt, with the effects' columns (E_pot, E_rad)."""
+        """Conserved quantities for statistics.txt, with the effects' columns (E_pot, E_rad, E_inj)
+        and the energy the floors and limits added (E_floor, sphcore.energy_budget)."""
         stats = compute_statistics(self.particles, comm=self.domain.comm)
         for effect in self.effects:
             stats.update({k: self.domain.sum(v) for k, v in effect.statistics(self).items()})
+        stats["E_floor"] = self.domain.sum(self.ledger.floors)
         return stats
 
     def write_crash_snapshot(self) -> Path:
@@ -329,9 +333,7 @@ class Simulation:
         self.domain.touch(idx)
         dt = np.empty(idx.shape)
         dt[:] = np.asarray(ticks, dtype=np.float64) * self.timeline.time_base
-        for effect in self.effects:
-            effect.on_kick(self, idx, dt)
-        self.hydro.kick(idx, dt)
+        self.ledger.kick(self, idx, ticks, dt)
 
     def _timesteps(self, idx):
         """Requested time-steps: the scheme's (CFL, h change) and every effect's limit."""
@@ -345,6 +347,7 @@ class Simulation:
     def _after_force(self, active):
         for effect in self.effects:
             effect.after_force(self, active)
+        self.ledger.record_rates(self, active)
 
     def _new_bins(self, active) -> np.ndarray:
         """Bins of the active particles' next steps (time_integration.md section 3)."""
@@ -556,6 +559,7 @@ class Simulation:
                 "wall_time": self.wall_time(), "scheme": self.scheme.name, "n": self.particles.n,
                 "feedback": [(ids.tolist(), u.tolist()) for ids, u in self._feedback],
                 "effects": {e.section: e.get_state() for e in self.effects},
+                "energy_ledger": self.ledger.get_state(),
                 "scene": self.scene.to_yaml()}
 
     def write_restart(self) -> Path:
@@ -595,6 +599,7 @@ class Simulation:
         self._feedback = [(np.asarray(i, np.int64), np.asarray(u, float)) for i, u in state["feedback"]]
         for e in self.effects:
             e.set_state(state["effects"].get(e.section, {}))
+        self.ledger.set_state(state.get("energy_ledger", {}))
         self._overwrite_from = len(self.snapshots)
         self.domain.restored(self)
         return path

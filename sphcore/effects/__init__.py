@@ -8,9 +8,12 @@ An effect is a class with
 and the optional step hooks called by sphcore.simulation.Simulation in SWIFT's task order:
     after_force(sim, active)        step 5: change du/dt (cooling) or accelerations (potentials)
     timestep(sim, active) -> dt     its own limit on the active particles' time-steps, or None
-    on_kick(sim, idx, dt)           bookkeeping of what a kick applied (energy radiated, ...)
+    on_kick(sim, idx, dt, limited)  bookkeeping of what a kick applied (energy radiated, ...);
+                                    `limited` is what the kick's limits added to each u beyond
+                                    the rates (sphcore.energy_budget); returns the part of it
+                                    that undid the effect's own change, or None
     feedback(sim, t_prev, t_now)    step 7: queue energy injections with sim.heat(ids, u_new)
-    statistics(sim) -> dict         extra statistics.txt columns (E_pot, E_rad)
+    statistics(sim) -> dict         extra statistics.txt columns (E_pot, E_rad, E_inj)
 Every effect counts its hook calls in `calls`, so tests can see that absent effects cost nothing.
 """
 from __future__ import annotations
@@ -32,8 +35,8 @@ class Effect:
     def timestep(self, sim, active):
         return None
 
-    def on_kick(self, sim, idx, dt):
-        pass
+    def on_kick(self, sim, idx, dt, limited):
+        return None
 
     def feedback(self, sim, t_prev: float, t_now: float):
         pass

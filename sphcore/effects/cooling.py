@@ -10,8 +10,10 @@ with astropy's constants in the scene's units (mean molecular weight of
 neutral or ionised primordial gas, as for SPH:minimal_temperature). The floor is also the run's
 minimal energy (the kicks and drifts clamp at it), and a particle's rate is limited so that the
 half-kick ending its step lands on the floor rather than below; the time-step limit is
-timestep_factor * u / |du/dt| (SWIFT's constant-cooling criterion). Radiated energy is accumulated
-from what the kicks apply, clamped at the floor (statistics column E_rad).
+timestep_factor * u / |du/dt| (SWIFT's constant-cooling criterion). Radiated energy (statistics
+column E_rad) is what the kicks' cooling rates remove, less what the floor gave back of it in the
+same kick (sphcore.energy_budget: the floor's excess up to the kick's cooling), referred to the
+statistics line's time (the kicks that start steps radiate half a step ahead).
 """
 from __future__ import annotations
 
@@ -42,8 +44,8 @@ class Cooling(Effect):
     )
     fields = (FieldSpec("du_dt_cool", units=SPECIFIC_ENERGY_RATE, snapshot_name="CoolingRates",
                         description="Radiative cooling rates of the internal energy"),
-              FieldSpec("du_dt_hydro", units=SPECIFIC_ENERGY_RATE,
-                        description="The scheme's own du/dt at the last force loop (energy accounting)"))
+              FieldSpec("du_dt_rad", units=SPECIFIC_ENERGY_RATE,
+                        description="Energy radiated per unit mass and time by the last forward kick"))
 
     def __init__(self, params: dict, sim):
         super().__init__(params, sim)
@@ -90,22 +92,22 @@ class Cooling(Effect):
         du = np.where(u_full > self.u_floor * (1 + 1e-9), self.rate(p.u[active], p.rho[active]), 0.0)
         half = 0.5 * dti_of_bin(p.time_bin[active]) * sim.timeline.time_base
         du_hydro = sim.hydro.energy_rate(active)
-        p.du_dt_hydro[active] = du_hydro
         with np.errstate(divide="ignore", invalid="ignore"):
             limit = np.where(half > 0, (self.u_floor - u_full) / half - du_hydro, -np.inf)
         du = np.where(du < limit, np.minimum(limit, 0.0), du)
         p.du_dt_cool[active] = du
         sim.hydro.add_energy_rate(active, du)
 
-    def on_kick(self, sim, idx, dt):
-        """Called before each kick: the energy this kick's cooling part removes (clamped at the floor)."""
+    def on_kick(self, sim, idx, dt, limited):
+        """After each kick: the energy its cooling rate removed, -du_cool dt, less the part of the
+        limits' excess `limited` that undid it (the floor); returns that part."""
         self.calls += 1
-        m, du = sim.particles.m[idx], sim.particles.du_dt_cool[idx]
-        loss = -du * dt
+        removed = -sim.particles.du_dt_cool[idx] * dt
+        undone = np.clip(limited, np.minimum(removed, 0.0), np.maximum(removed, 0.0))
+        self.radiated += float(np.sum(sim.particles.m[idx] * (removed - undone)))
         forward = dt > 0
-        room = np.maximum(sim.hydro.full_energy(idx) + sim.particles.du_dt_hydro[idx] * dt - self.u_floor, 0.0)
-        loss = np.where(forward, np.minimum(loss, room), loss)
-        self.radiated += float(np.sum(m * loss))
+        sim.particles.du_dt_rad[idx[forward]] = (removed - undone)[forward] / dt[forward]
+        return undone
 
     def timestep(self, sim, active):
         self.calls += 1
@@ -115,7 +117,9 @@ class Cooling(Effect):
             return np.where(du > 0, self.params["timestep_factor"] * p.u[active] / du, np.inf)
 
     def statistics(self, sim) -> dict:
-        return {"E_rad": self.radiated}
+        """E_rad at the current time: less what the kicks radiated ahead of it."""
+        p = sim.particles
+        return {"E_rad": self.radiated - float(np.sum(p.m * p.du_dt_rad * sim.ledger.ahead(sim)))}
 
     def get_state(self) -> dict:
         return {"radiated": self.radiated}

@@ -68,6 +68,9 @@ class Feedback(Effect):
             self.events.append({"time": t_now, "ids": p.ids[idx].tolist(), "energy": energy})
             self.times.remove(t)
 
+    def statistics(self, sim) -> dict:
+        return {"E_inj": self.injected}
+
     def get_state(self) -> dict:
         return {"injected": self.injected, "times": self.times, "events": self.events}
 

@@ -59,13 +59,14 @@ def test_statistics_reduce_over_ranks():
 
 
 def test_statistics_file_is_read_by_swiftsimio(tmp_path):
-    """swiftsimio.load_statistics parses our header: names, the 40 SWIFT columns, values and units."""
+    """swiftsimio.load_statistics parses our header: names, the 40 SWIFT columns and the two of the
+    energy budget (E_inj, E_floor), values and units."""
     path = tmp_path / "statistics.txt"
     with StatisticsFile(path, UnitSystem.cgs()) as f:
         f.write(0, 0.0, compute_statistics(two_particles()))
         f.write(3, 0.125, {**compute_statistics(two_particles()), "E_rad": 0.5})
     st = swiftsimio.load_statistics(str(path))
-    assert len(st.header_names) == len(STATISTICS_COLUMNS) == 40
+    assert len(st.header_names) == len(STATISTICS_COLUMNS) == 42
     np.testing.assert_array_equal(st.step.value, [0, 3])
     np.testing.assert_allclose(st.kin_energy.to_value("erg"), [9.5, 9.5])
     np.testing.assert_allclose(st.int_energy.to_value("erg"), [14.0, 14.0])
@@ -83,7 +84,7 @@ def test_statistics_columns_at_swift_indices(tmp_path):
     with StatisticsFile(path, KPC_MSUN_KMS) as f:
         f.write(12, 0.5, compute_statistics(two_particles()))
     row = np.loadtxt(path)
-    assert row.shape == (40,)
+    assert row.shape == (42,)
     assert row[0] == 12 and row[1] == 0.5 and row[5] == 3.0
     assert row[13] == 9.5 and row[14] == 14.0 and row[16] == 0.0
     np.testing.assert_allclose(row[18:21], [1 / 3, 4 / 3, 0.0], rtol=1e-6)

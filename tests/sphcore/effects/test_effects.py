@@ -40,8 +40,10 @@ def temperature_of(u_int, sph_defaults=(0.752, 1e4), gamma=5 / 3):
 def test_constant_cooling_follows_analytic_u_and_stops_at_the_floor(tmp_path):
     """du/dt = -rate in a box at rest: KDK integrates a constant rate exactly, so u(t) = u0 - rate t
     to round-off (1e-10) until the floor; the per-step rate limiter then lands u exactly on the floor
-    (never below, never negative); E_rad equals the energy the kicks removed, sum m (u0 - u_full)
-    (u_full is already kicked half a step ahead), to 1e-10."""
+    (never below, never negative); E_rad equals the energy the gas lost by the statistics' time,
+    sum m (u0 - u) with the predicted u (the kicks run half a step ahead of it, and E_rad refers
+    to the current time), to 1e-10; nothing is added by floors (E_floor = 0: the limiter lands
+    the kicks on the floor)."""
     u0, rate, u_floor = 1.0, 1.0, 0.25
     sim = make(tmp_path, uniform_box(u0=u0), "Cooling:model=constant", f"Cooling:cooling_rate={rate}",
                f"Cooling:minimal_temperature={temperature_of(u_floor)}")
@@ -53,8 +55,9 @@ def test_constant_cooling_follows_analytic_u_and_stops_at_the_floor(tmp_path):
         expected = max(u0 - rate * t, u_floor)
         assert np.all(p.u >= u_floor * (1 - 1e-12))
         np.testing.assert_allclose(p.u, expected, rtol=1e-10)
-        u_full = sim.hydro.full_energy(sim.all_active)
-        assert sim.statistics()["E_rad"] == pytest.approx(np.sum(p.m * (u0 - u_full)), rel=1e-10, abs=1e-14)
+        stats = sim.statistics()
+        assert stats["E_rad"] == pytest.approx(np.sum(p.m * (u0 - p.u)), rel=1e-10, abs=1e-14)
+        assert stats["E_floor"] == pytest.approx(0.0, abs=1e-14)
     assert np.allclose(p.u, u_floor, rtol=1e-12)
 
 
