@@ -1,4 +1,4 @@
-"""The `sph` command: run, schemes, plot, compare, check, bench."""
+"""The `sph` command: run, schemes, plot, compare, check, bench, feedback-study."""
 from __future__ import annotations
 
 import argparse
@@ -34,6 +34,11 @@ def _schemes() -> tuple:
 def _problems() -> tuple:
     from sphcore.problems import PROBLEMS
     return tuple(sorted(PROBLEMS))
+
+
+def _feedback_variants() -> tuple:
+    from drivers.feedback_study import variants
+    return tuple(variants())
 
 
 def _cases() -> tuple:
@@ -117,6 +122,18 @@ def build_parser() -> argparse.ArgumentParser:
                          help="status 'drift' for a run whose max |E(t)-E(0)|/E(0) exceeds this (default 0.05)")
     compare.add_argument("--rerun-failed", action="store_true", help="rerun cached runs that failed")
     compare.add_argument("--force", action="store_true", help="rerun every combination, ignoring the cache")
+
+    study = sub.add_parser("feedback-study", help="the feedback event with SPHENIX, its conduction ablations "
+                                                  "and every registered scheme: figure and tables")
+    study.add_argument("--output-dir", **path(), default="docs/feedback_event",
+                       help="folder for feedback_study.png, .csv and .md (default: docs/feedback_event; "
+                            "the runs go to a temporary folder)")
+    study.add_argument("--variants", **list_of(str, _feedback_variants),
+                       help="comma-separated variants (default: all: SPHENIX, its conduction ablations and every "
+                            "other registered scheme)")
+    study.add_argument("--t-end-myr", **number(float, **POSITIVE), default=10.0, metavar="MYR",
+                       help="end time of every run (default 10)")
+    study.add_argument("--threads", **number(int, **THREADS), help="OpenMP threads (default: all cores)")
 
     check = sub.add_parser("check", help="stability suite: every stress case x scheme in check mode; "
                                          "report (Markdown, JSON, plots) of finished/invariants/time")
@@ -211,6 +228,9 @@ def _command(args) -> int:
     if args.command == "compare":
         from drivers.compare import compare_command
         return compare_command(args)
+    if args.command == "feedback-study":
+        from drivers.feedback_study import feedback_study_command
+        return feedback_study_command(args)
     if args.command == "check":
         from drivers.check import check_command
         return check_command(args)

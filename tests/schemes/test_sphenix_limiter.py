@@ -24,10 +24,10 @@ Measured (individual time-steps, deterministic), A/A0 at 3 Myr / radiated fracti
 
 | SPH:diffusion_limiter \\ SPH:diffusion_pair_weight | pressure (SWIFT) | mean |
 |---|---|---|
-| 1 (SWIFT)  | 0.938 / 0.457 (SPHENIX) | 0.931 / 0.462 |
-| 0          | 0.937 / 0.459           | 0.179 / 0.944 (the original conduction) |
+| 1 (SWIFT)  | 0.938 / 0.457 (SPHENIX) | 0.930 / 0.462 |
+| 0          | 0.937 / 0.458           | 0.179 / 0.944 (the original conduction) |
 
-against 0.938 / 0.458 without conduction (SPH:diffusion_alpha_max = 0) and 0.936 / 0.397 for
+against 0.938 / 0.457 without conduction (SPH:diffusion_alpha_max = 0) and 0.936 / 0.397 for
 traditional SPH. The original conduction's radiated fraction holds the energy its individual
 time-steps create (+0.30 E_inj, tests/sphcore/test_energy_budget.py): with a global time-step it is
 0.963 against 0.464 for SPHENIX, the same contrast.
@@ -96,8 +96,8 @@ def test_original_conduction_leaks_the_injected_energy(runs):
 @pytest.mark.parametrize("half", ["limiter off", "mean coefficient"])
 def test_either_half_alone_suppresses_most_of_the_leak(runs, half):
     """Each part of SPHENIX alone keeps the heated particle's A/A0 at 3 Myr within 1 per cent of
-    the no-conduction run (measured 0.937 limiter off, 0.931 mean coefficient: 0.1 and 0.8 per
-    cent) and the radiated fraction within 10 per cent (0.459, 0.462)."""
+    the no-conduction run (measured 0.937 limiter off, 0.930 mean coefficient: 0.1 and 0.8 per
+    cent) and the radiated fraction within 10 per cent (0.458, 0.462)."""
     ref = runs["no conduction"]
     assert runs[half]["A_hot_3"] == pytest.approx(ref["A_hot_3"], rel=0.01)
     assert runs[half]["radiated"] == pytest.approx(ref["radiated"], rel=0.10)
@@ -107,7 +107,7 @@ def test_either_half_alone_suppresses_most_of_the_leak(runs, half):
 def test_traditional_sph_behaves_like_the_no_conduction_run(runs):
     """Traditional SPH has no conduction: the heated particle's A/A0 at 3 Myr within 1 per cent of
     the no-conduction run (measured 0.9363 against 0.9378) and the radiated fraction within 20
-    per cent (measured 0.397 against 0.458, 13 per cent less: its constant viscosity alpha = 0.8
+    per cent (measured 0.397 against 0.457, 13 per cent less: its constant viscosity alpha = 0.8
     against SPHENIX's switch heats the shell differently) and far below the original's."""
     ref = runs["no conduction"]
     assert runs["traditional"]["A_hot_3"] == pytest.approx(ref["A_hot_3"], rel=0.01)
