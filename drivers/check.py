@@ -80,20 +80,12 @@ def _checker_class():
     from sphcore.invariants import InvariantChecker
 
     class SuiteChecker(InvariantChecker):
-        """The core's InvariantChecker plus a per-step record of the budget, with four work-arounds:
+        """The core's InvariantChecker plus a per-step record of the budget, with two work-arounds:
 
-        * E0 without the first half-kick's cooling: the core starts the budget after the start-up
-          kick1, when E_rad already holds that half-step's radiated energy but the (predicted) u
-          does not, so a cooling particle's first half-step shows as a constant energy error
-          (cooling_multidt quick: 4.3e-3 of E0, 5 per cent of the energy radiated). E0 here is
-          the budget minus E_rad at the start, i.e. E_kin + E_int of the initial conditions.
         * momentum relative to a momentum scale of the gas, the larger of the largest sum m|v| so
           far and the thermal sum m c_s at the start (not the current sum m|v|): for gas that starts
           at rest the core divides round-off by round-off (0.01-0.9 in a feedback run before the
           blast moves anything), so any tolerance below 1 would fail on noise.
-        * no energy test at step 0 (the start-up check right after start()): every particle is in
-          the middle of its first step there, so a cooling particle's first half-kick is in E_rad
-          but not in u; at every later check the particles that cool are at the end of a step.
         * floor_tolerance: schemes whose thermodynamic variable is the entropy apply the floor to
           A with the rhobar of the moment (ANARCHY-PE: at convert_quantities, before the start-up
           density rerun changes rhobar, and at the kicks), so u = A rhobar^(gamma-1)/(gamma-1) is
@@ -116,7 +108,6 @@ def _checker_class():
 
         def start(self, sim):
             super().start(sim)
-            self.E0 -= sim.statistics().get("E_rad", 0.0)
             p = sim.particles
             self.p_thermal = float(np.sum(p.m * np.sqrt(sim.gamma * (sim.gamma - 1.0) * np.maximum(p.u, 0.0))))
             if self.energy_scale is None:
@@ -140,17 +131,11 @@ def _checker_class():
                     E, P, mv = self.budget(sim)
                 self.mv_max = max(self.mv_max, mv, self.p_thermal)
                 dP = float(np.linalg.norm(P - self.P0) / self.mv_max) if self.mv_max > 0 else 0.0
-                dE = (E - self.E0) / self.energy_scale if self.energy_scale and sim.step > 0 else 0.0
+                dE = (E - self.E0) / self.energy_scale if self.energy_scale else 0.0
                 bins = p.time_bin
                 self.history.append((sim.step, sim.timeline.time(sim.ti_current), dE, dP,
                                      int(bins.min()), int(bins.max())))
-            tolerance = self.energy_tolerance
-            if sim.step == 0:
-                self.energy_tolerance = None
-            try:
-                super().check(sim)
-            finally:
-                self.energy_tolerance = tolerance
+            super().check(sim)
             if dP is None:
                 return
             external = any(e.section == "ExternalPotential" for e in sim.effects)

@@ -172,9 +172,10 @@ def _budget_run(tmp_path, t_myr, *overrides):
 
 def test_energy_budget_early_and_statistics_file(tmp_path):
     """SPHENIX with cooling to 2 Myr (~1 s): E_kin + (E_th - E_th,bg) + E_rad = E_inj to 2 per cent
-    (measured +0.5 per cent: the first steps of the 10^4x hotter particle; +1.3 per cent without
-    cooling), about 5 per cent radiated (measured 0.050) and the rest split into kinetic (0.16)
-    and thermal (0.79). statistics.txt gives the same budget as sim.statistics() at the end."""
+    (measured +0.9 per cent: what the individual time-steps create in the first steps of the 10^4x
+    hotter particle, tests/sphcore/test_energy_budget.py; the floors add nothing here), about 6 per
+    cent radiated (measured 0.059) and the rest split into kinetic (0.17) and thermal (0.78).
+    statistics.txt gives the same budget as sim.statistics() at the end."""
     sim, m = _budget_run(tmp_path, 2.0)
     assert abs(m["energy_budget_error"]) < 0.02
     assert 0.03 < m["radiated_fraction"] < 0.08
@@ -186,7 +187,8 @@ def test_energy_budget_early_and_statistics_file(tmp_path):
 
 
 def test_energy_budget_closes_at_10_myr(tmp_path):
-    """SPHENIX with cooling to 10 Myr: the budget should close to 3 per cent (the +1.3 per cent of
-    the first steps plus margin); measured -16 per cent, because E_rad undercounts."""
+    """SPHENIX with cooling to 10 Myr: the budget closes to 3 per cent (measured +1.4 per cent, all
+    of it created by the individual time-steps in the first Myr; E_floor is 0 to 1e-11 of E_inj
+    here, the floor's clamps all undo cooling and are netted in E_rad)."""
     _, m = _budget_run(tmp_path, 10.0)
     assert abs(m["energy_budget_error"]) < 0.03
