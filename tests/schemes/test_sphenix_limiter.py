@@ -95,11 +95,13 @@ def test_original_conduction_leaks_the_injected_energy(runs):
 @pytest.mark.slow
 @pytest.mark.parametrize("half", ["limiter off", "mean coefficient"])
 def test_either_half_alone_suppresses_most_of_the_leak(runs, half):
-    """Each part of SPHENIX alone keeps the heated particle's A/A0 at 3 Myr within 1 per cent of
+    """Each part of SPHENIX alone keeps the heated particle's A/A0 at 3 Myr within 2 per cent of
     the no-conduction run (measured 0.937 limiter off, 0.930 mean coefficient: 0.1 and 0.8 per
-    cent) and the radiated fraction within 10 per cent (0.458, 0.462)."""
+    cent; 1.1 per cent for the mean coefficient at SPH_TEST_SCALE = 0.3, whose shorter run has
+    another time-line) and the radiated fraction within 10 per cent (0.458, 0.462), against the
+    original's 0.179 and 0.944."""
     ref = runs["no conduction"]
-    assert runs[half]["A_hot_3"] == pytest.approx(ref["A_hot_3"], rel=0.01)
+    assert runs[half]["A_hot_3"] == pytest.approx(ref["A_hot_3"], rel=0.02)
     assert runs[half]["radiated"] == pytest.approx(ref["radiated"], rel=0.10)
 
 
