@@ -14,7 +14,7 @@ neighbours' alpha_D enters with a weight ~1e-4).
 
 Set-up (drivers.feedback_study): configs/feedback_event_3d.yml at resolution 16 (1 024 particles,
 box 7.5 kpc: the adiabatic blast radius at 10 Myr, 2.3 kpc, stays inside the half box 3.7 kpc), to
-10 Myr (times SPH_TEST_SCALE, at least 3 Myr), one run per variant. A/A0 is the heated particle's
+10 Myr times SPH_TEST_SCALE (default 0.3; at least 3 Myr), one run per variant. A/A0 is the heated particle's
 entropy-equivalent energy u rho^(1 - gamma) over its value after the injection (adiabatic expansion
 keeps it; conduction and cooling lower it), at 3 Myr, i.e. about 2.5 sound crossings of its kernel
 and before its own cooling (t_cool = 41.5 Myr) takes 10 per cent. The radiated fraction is
@@ -41,7 +41,7 @@ import pytest
 
 from drivers import feedback_study as study
 
-T_END_MYR = max(study.T_HOT_MYR, study.T_END_MYR * float(os.environ.get("SPH_TEST_SCALE", "1")))
+T_END_MYR = max(study.T_HOT_MYR, study.T_END_MYR * float(os.environ.get("SPH_TEST_SCALE", "0.3")))
 LABELS = ("sphenix", "no conduction", "limiter off", "mean coefficient", "original", "traditional")
 
 

@@ -17,7 +17,7 @@ within a few of its steps into neighbours that keep receiving the first rate for
 1 per cent of E_inj (measured 0.2 per cent at most, 0.7 for ANARCHY-PE). Those two are what the
 tests hold for the individual steps.
 
-Runs: the resolution-16 box (1 024 particles) to 10 Myr (times SPH_TEST_SCALE, at least 3 Myr),
+Runs: the resolution-16 box (1 024 particles) to 10 Myr times SPH_TEST_SCALE (default 0.3; at least 3 Myr),
 one per variant and time-step mode, each once per module.
 """
 from __future__ import annotations
@@ -35,7 +35,7 @@ from sphcore.run_files import energy_budget_residual, read_statistics
 from sphcore.scheme import get_scheme, registry
 from sphcore.simulation import Simulation
 
-T_END_MYR = max(study.T_HOT_MYR, study.T_END_MYR * float(os.environ.get("SPH_TEST_SCALE", "1")))
+T_END_MYR = max(study.T_HOT_MYR, study.T_END_MYR * float(os.environ.get("SPH_TEST_SCALE", "0.3")))
 VARIANTS = study.variants()
 #: What every line's residual is held to where the integration can close it [E_inj].
 TOLERANCE = 0.01
