@@ -1,5 +1,6 @@
 """Pressure-energy SPH plugin (SWIFT PressureEnergy): the smoothed pressure and its identities,
-conservation of the force loop, the weighted-pressure drift, and the Sod shock tube in 1D and 3D.
+conservation of the force loop, the weighted-pressure drift, the Sod shock tube in 1D and 3D and
+the square test.
 
 Small particle sets are driven through the bound scheme methods of a Simulation built from
 generated initial conditions (helpers of the ANARCHY-PE and SPHENIX tests); the Sod tests run the
@@ -22,7 +23,7 @@ from drivers.compare import read_statistics, snapshot_fields
 from sphcore.problems import sod_shock
 from sphcore.scheme import get_scheme
 from sphcore.snapshot import read_snapshot
-from test_anarchy_pe import contact_ics, lattice_ics, make_sim, periodic_distance
+from test_anarchy_pe import contact_ics, lattice_ics, make_sim, periodic_distance, run_square
 from test_sphenix import _in_repo, run_sod  # noqa: F401 (fixture)
 from test_traditional import one_thread  # noqa: F401 (fixture: one OpenMP thread)
 
@@ -281,3 +282,29 @@ def test_sod_3d_converges(tmp_path):
     res = scaled(32, 16)
     pe = assert_sod_3d(tmp_path, res, None)
     assert pe["L1_rho"] < 1.1 * 0.0442 * (16 / res) ** 0.8
+
+
+# ------------------------------------------------------------------------------------------------
+# Square test (configs/square_test_2d.yml), L = 32 (1792 particles, quartic spline)
+
+@pytest.mark.slow
+def test_square_keeps_its_corners(tmp_path):
+    """To t = 0.5 times SPH_TEST_SCALE (at least 0.125; ~256 steps, ~20 s per scheme at 0.5). The
+    smoothed pressure has no spurious surface tension at the square's edges. Measured (corner fill
+    at t = 0: 0.953 for all, the interpolation's own rounding at this resolution):
+      t = 0.5    pressure-energy corner fill 0.905, L1_shape 0.0075, P noise mean 0.019;
+                 ANARCHY-PE 0.828, 0.0158, 0.016; traditional 0.018, 0.042, 0.062;
+      t = 0.125  pressure-energy 0.929, 0.0048, 0.018; ANARCHY-PE 0.929, 0.0088, 0.017;
+                 traditional 0.663, 0.022, 0.073.
+    (Pressure-energy has no conduction; ANARCHY-PE's switch smooths u across the contact, which
+    erodes its corners.) Asserted at either time: corner fill at least ANARCHY-PE's (-0.01) and
+    above traditional's by > 0.2; L1_shape at most ANARCHY-PE's and below 0.5 of traditional's;
+    the mean pressure noise below 0.5 of traditional's; no spurious motion (E_kin ratio < 1e-3)."""
+    t_end = max(0.125, 0.5 * SCALE)
+    pe, ap, tr = (run_square(tmp_path / s, s, t_end=t_end) for s in (SCHEME, "anarchy-pe", "traditional"))
+    assert pe["corner_fill_initial"] == ap["corner_fill_initial"] == tr["corner_fill_initial"] > 0.9
+    assert pe["corner_fill"] >= ap["corner_fill"] - 0.01, (pe, ap)
+    assert pe["corner_fill"] > tr["corner_fill"] + 0.2, (pe, tr)
+    assert pe["L1_shape"] <= ap["L1_shape"] and pe["L1_shape"] < 0.5 * tr["L1_shape"], (pe, ap, tr)
+    assert pe["P_noise_mean"] < 0.5 * tr["P_noise_mean"]
+    assert pe["E_kin_ratio"] < 1e-3
