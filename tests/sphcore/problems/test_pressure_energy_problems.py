@@ -6,12 +6,15 @@ import warnings
 import numpy as np
 import pytest
 
-from sphcore.problems import cooling_multidt as cm
+from sphcore.problems import cooling_multidt as cm, feedback_event as fe
 from sphcore.timeline import MAX_NR_TIMESTEPS, max_active_bin
 from test_cooling_multidt import _neighbour_pressure, make_sim
+from test_feedback_event import make_sim as make_feedback_sim
 
 SCHEME = "pressure-energy"
 GAMMA = 5.0 / 3.0
+#: background temperature of the feedback event [K]
+T_BG = 3187.5
 
 
 def test_neighbour_pressure_carries_the_hot_energy(tmp_path):
@@ -80,3 +83,57 @@ def test_inactive_neighbours_use_a_stale_pressure_in_a_run(tmp_path):
     density = worst_inactive_pressure_error(tmp_path / "sphenix", "sphenix")
     smoothed = worst_inactive_pressure_error(tmp_path / SCHEME, SCHEME)
     assert density < 1e-2 and smoothed > 0.1 and smoothed > 1000.0 * density, (density, smoothed)
+
+
+# ------------------------------------------------------------------------------------------------
+# Feedback event (configs/feedback_event_3d.yml --scheme pressure-energy, resolution 16: 8192
+# particles), metric 1: the injected energy against the request
+
+def injected_over_requested(tmp_path, scheme, jump):
+    """The scene's event at t = 0 heats particle 1 from u_bg to jump x u_bg. Returns (energy added
+    / the Feedback effect's request) right after the injection and after the scheme's loops have
+    re-summed every smoothed quantity with the new energy (the energy the scheme then holds,
+    sum m u, minus the energy before)."""
+    sim = make_feedback_sim(tmp_path, f"Feedback:delta_T={(jump - 1.0) * T_BG!r}", scheme=scheme)
+    p = sim.particles
+    before = float(np.sum(p.m * p.u))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim.initialise()
+        requested = next(e for e in sim.effects if e.section == "Feedback").injected
+        at_injection = (float(np.sum(p.m * p.u)) - before) / requested
+        for loop in sim.scheme.loops:
+            getattr(sim.hydro, loop)(sim.tree, sim.all_active)
+    return at_injection, (float(np.sum(p.m * p.u)) - before) / requested
+
+
+@pytest.mark.parametrize("jump", [10.0, 100.0, 10 ** 3.5, 1e4])
+def test_feedback_injects_the_requested_energy(tmp_path, jump):
+    """Metric 1 for the four jumps of the problem (10, 10^2, 10^3.5, 10^4 x u_bg). The scheme sets
+    u = u_new and rescales only the particle's own Pbar; the re-sum changes every Pbar but no u,
+    so the energy added is the request to round-off (1e-12; measured 4e-15 at most) at injection
+    and after the re-sum. The metric can fail: ANARCHY-PE, which sets A at the current weighted
+    density, holds 0.682, 0.491, 0.396 and 0.387 of the request after the re-sum (asserted for the
+    smallest jump: below 0.8)."""
+    assert injected_over_requested(tmp_path / SCHEME, SCHEME, jump) == pytest.approx((1.0, 1.0), abs=1e-12)
+    if jump == 10.0:
+        assert injected_over_requested(tmp_path / "anarchy-pe", "anarchy-pe", jump)[1] < 0.8
+
+
+def test_feedback_energy_budget_like_density_energy_sph(tmp_path):
+    """The scene's own event (10^7.5 K, cooling on) to 2 Myr: E_kin + E_th + E_rad - E_before
+    equals the request to 2 per cent, as for density-energy SPH (measured +0.99 per cent,
+    traditional +0.78 per cent: the first steps of the 10^4x hotter particle, see the SPHENIX
+    budget test)."""
+    t_end = 2.0 * fe.constants()["myr"]
+    sim = make_feedback_sim(tmp_path, f"TimeIntegration:time_end={t_end}", f"Snapshots:delta_time={t_end}",
+                            f"TimeIntegration:dt_max={t_end}", f"Statistics:delta_time={t_end / 10}",
+                            scheme=SCHEME)
+    p = sim.particles
+    before = float(np.sum(p.m * p.u))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim.run()
+    requested = next(e for e in sim.effects if e.section == "Feedback").injected
+    total = float(np.sum(p.m * (p.u + 0.5 * np.einsum("ij,ij->i", p.v, p.v)))) + sim.statistics()["E_rad"]
+    assert abs((total - before) / requested - 1.0) < 0.02
