@@ -89,21 +89,27 @@ def test_inactive_neighbours_use_a_stale_pressure_in_a_run(tmp_path):
 # Feedback event (configs/feedback_event_3d.yml --scheme pressure-energy, resolution 16: 8192
 # particles), metric 1: the injected energy against the request
 
-def injected_over_requested(tmp_path, scheme, jump):
-    """The scene's event at t = 0 heats particle 1 from u_bg to jump x u_bg. Returns (energy added
-    / the Feedback effect's request) right after the injection and after the scheme's loops have
-    re-summed every smoothed quantity with the new energy (the energy the scheme then holds,
-    sum m u, minus the energy before)."""
-    sim = make_feedback_sim(tmp_path, f"Feedback:delta_T={(jump - 1.0) * T_BG!r}", scheme=scheme)
-    p = sim.particles
-    before = float(np.sum(p.m * p.u))
+def with_event(sim, action):
+    """Call action() (the start-up or the run) of a feedback-scene simulation, warnings silenced;
+    returns (sum m u before it, the energy the Feedback effect requested)."""
+    before = float(np.sum(sim.particles.m * sim.particles.u))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        sim.initialise()
-        requested = next(e for e in sim.effects if e.section == "Feedback").injected
-        at_injection = (float(np.sum(p.m * p.u)) - before) / requested
-        for loop in sim.scheme.loops:
-            getattr(sim.hydro, loop)(sim.tree, sim.all_active)
+        action()
+    return before, next(e for e in sim.effects if e.section == "Feedback").injected
+
+
+def injected_over_requested(tmp_path, scheme, jump):
+    """The scene's event at t = 0 heats particle 1 from u_bg to jump x u_bg. Returns (energy added
+    / the request) right after the injection and after the scheme's loops have re-summed every
+    smoothed quantity with the new energy (the energy the scheme then holds, sum m u, minus the
+    energy before)."""
+    sim = make_feedback_sim(tmp_path, f"Feedback:delta_T={(jump - 1.0) * T_BG!r}", scheme=scheme)
+    p = sim.particles
+    before, requested = with_event(sim, sim.initialise)
+    at_injection = (float(np.sum(p.m * p.u)) - before) / requested
+    for loop in sim.scheme.loops:
+        getattr(sim.hydro, loop)(sim.tree, sim.all_active)
     return at_injection, (float(np.sum(p.m * p.u)) - before) / requested
 
 
@@ -129,11 +135,7 @@ def test_feedback_energy_budget_like_density_energy_sph(tmp_path):
     sim = make_feedback_sim(tmp_path, f"TimeIntegration:time_end={t_end}", f"Snapshots:delta_time={t_end}",
                             f"TimeIntegration:dt_max={t_end}", f"Statistics:delta_time={t_end / 10}",
                             scheme=SCHEME)
+    before, requested = with_event(sim, sim.run)
     p = sim.particles
-    before = float(np.sum(p.m * p.u))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        sim.run()
-    requested = next(e for e in sim.effects if e.section == "Feedback").injected
     total = float(np.sum(p.m * (p.u + 0.5 * np.einsum("ij,ij->i", p.v, p.v)))) + sim.statistics()["E_rad"]
     assert abs((total - before) / requested - 1.0) < 0.02
