@@ -7,6 +7,7 @@ import pytest
 
 from drivers.cli import build_parser, main
 from drivers.options import _Checked
+from sphcore.scheme import registry
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENE = str(ROOT / "configs/sod_shock_3d.yml")
@@ -57,7 +58,7 @@ BAD = [
     (["plot", "snap.hdf5", "--problem", "sod"], "option --problem = 'sod': expected one of 'blob_test'"),
     (["plot", "snap.hdf5", "-o", ""], "option -o = '': expected a string naming a path"),
     (["compare", SCENE, "--output-dir", "o", "--schemes", "traditional,nope"],
-     "option --schemes entry = 'nope': expected one of 'anarchy-pe', 'sphenix', 'traditional'"),
+     "option --schemes entry = 'nope': expected one of " + ", ".join(repr(name) for name in sorted(registry()))),
     (["compare", SCENE, "--output-dir", "o", "--resolutions", "16,0"],
      "option --resolutions entry = 0: expected an integer >= 1"),
     (["compare", SCENE, "--output-dir", "o", "--resolutions", ","],
