@@ -58,6 +58,7 @@ from sphcore.neighbours import (Tree, curve_order, limiter_marks, morton_frame, 
 from sphcore.rows import changed_columns, copy_rows, pack_rows, unpack_rows
 from sphcore.run_errors import RunError
 from sphcore.simulation import RESORT_DRIFT_FRACTION
+from sphcore.timeline import NO_BIN
 
 #: Particles per box in the domain summaries a rank sends the others.
 BOX_CHUNK = 32
@@ -408,7 +409,7 @@ class MPIDomain:
         every bin <= L) plus STEP_COST times the largest number of particles. Candidates: the
         splits that balance the expected work (updates plus STEP_COST per particle and step) and
         those that balance each step's active particles; the cheapest wins (ties: the first)."""
-        b_min = self.min(int(bins.min()) if bins.size else 127)
+        b_min = self.min(int(bins.min()) if bins.size else NO_BIN)
         b_max = self.max(int(bins.max()) if bins.size else 0)
         levels = np.arange(b_min, max(b_max, b_min) + 1)
         # fraction of a cycle's steps whose active bins are exactly those <= L
@@ -681,7 +682,7 @@ class MPIDomain:
         bin_max = int(own.time_bin.max()) if own.n else 0
         H = sim.kernel.gamma * m.h
         # positions have not changed since the force loop fitted the view's tree to them
-        marks = np.full(m.n, 127, dtype=np.int8)
+        marks = np.full(m.n, NO_BIN, dtype=np.int8)
 
         def walk(slots, bins):
             keep = bins.astype(np.int64) + 2 < bin_max

@@ -15,6 +15,7 @@ import numpy as np
 
 from .neighbours import Tree, limiter_marks, morton_order
 from .run_errors import RunError
+from .timeline import NO_BIN
 
 #: Under MPI, the factor on supports within which copies of other ranks' particles are kept.
 DEFAULT_HALO_MARGIN = 1.25
@@ -72,14 +73,14 @@ class SerialDomain:
             sim.run_stage(sim.hydro, sim.tree, active, stage)
 
     def limiter_marks(self, sim, starting) -> np.ndarray:
-        """Time-step limiter marks of every particle (127: none) from the particles `starting` a
+        """Time-step limiter marks of every particle (NO_BIN: none) from the particles `starting` a
         step now. Only a particle more than 2 bins below the longest step can mark a neighbour.
         Positions have not changed since the step's force loop fitted the tree's boxes to them."""
         p = sim.particles
         bins = p.time_bin
         markers = starting[bins[starting].astype(np.int64) + 2 < (int(bins.max()) if p.n else 0)]
         if markers.size == 0:
-            return np.full(p.n, 127, dtype=np.int8)
+            return np.full(p.n, NO_BIN, dtype=np.int8)
         return limiter_marks(sim.tree, p.x, sim.kernel.gamma * p.h, bins, markers, bins[markers])
 
     def nearest_ids(self, particles, centre, count: int) -> np.ndarray:

@@ -2,10 +2,12 @@
 from libc.stdlib cimport free, malloc, realloc
 from libc.string cimport memcpy
 from libc.math cimport INFINITY, sqrt
-from sphcore.kernels cimport dmax as fmax, dmin as fmin
+from sphcore.kernels cimport dmax, dmin
 from cython.parallel cimport parallel, prange
 
 import numpy as np
+
+from sphcore.timeline import NO_BIN
 
 cdef int MORTON_BITS = 21
 
@@ -149,13 +151,13 @@ cdef inline double box_distance2(const TreeData* t, const double* alo, const dou
     cdef double d2 = 0.0, gap, g, L
     cdef int k
     for k in range(3):
-        gap = fmax(0.0, fmax(node.lo[k] - ahi[k], alo[k] - node.hi[k]))
+        gap = dmax(0.0, dmax(node.lo[k] - ahi[k], alo[k] - node.hi[k]))
         if t.periodic[k] and gap > 0.0:
             L = t.box[k]
-            g = fmax(0.0, fmax(node.lo[k] + L - ahi[k], alo[k] - node.hi[k] - L))
-            gap = fmin(gap, g)
-            g = fmax(0.0, fmax(node.lo[k] - L - ahi[k], alo[k] - node.hi[k] + L))
-            gap = fmin(gap, g)
+            g = dmax(0.0, dmax(node.lo[k] + L - ahi[k], alo[k] - node.hi[k] - L))
+            gap = dmin(gap, g)
+            g = dmax(0.0, dmax(node.lo[k] - L - ahi[k], alo[k] - node.hi[k] + L))
+            gap = dmin(gap, g)
         d2 += gap * gap
     return d2
 
@@ -372,18 +374,18 @@ cdef class Tree:
                 node.hmax = H[node.start]
                 for i in range(node.start + 1, node.start + node.count):
                     for k in range(3):
-                        node.lo[k] = fmin(node.lo[k], x[i, k])
-                        node.hi[k] = fmax(node.hi[k], x[i, k])
-                    node.hmax = fmax(node.hmax, H[i])
+                        node.lo[k] = dmin(node.lo[k], x[i, k])
+                        node.hi[k] = dmax(node.hi[k], x[i, k])
+                    node.hmax = dmax(node.hmax, H[i])
             for ni in range(self.data.n_nodes - 1, -1, -1):
                 node = &self.data.nodes[ni]
                 if node.left >= 0:
                     a = &self.data.nodes[node.left]
                     b = &self.data.nodes[node.right]
                     for k in range(3):
-                        node.lo[k] = fmin(a.lo[k], b.lo[k])
-                        node.hi[k] = fmax(a.hi[k], b.hi[k])
-                    node.hmax = fmax(a.hmax, b.hmax)
+                        node.lo[k] = dmin(a.lo[k], b.lo[k])
+                        node.hi[k] = dmax(a.hi[k], b.hi[k])
+                    node.hmax = dmax(a.hmax, b.hmax)
 
     @property
     def n_leaves(self):
@@ -432,7 +434,7 @@ cdef void _group_pairs(const TreeData* t, int li, double[:, ::1] x, double[::1] 
     cdef int i, q
     cdef double reach = 0.0
     for i in range(group.start, group.start + group.count):
-        reach = fmax(reach, H[i])
+        reach = dmax(reach, H[i])
     if candidates_init(&cand, 256) != 0:
         return
     if neighbours_init(&nb, 256) != 0:
@@ -466,7 +468,7 @@ cdef int leaves_near_box(const TreeData* t, const double* lo, const double* hi, 
         node = &t.nodes[stack[top]]
         if node.start >= t1 or node.start + node.count <= t0:
             continue
-        r = fmax(reach, hmax_factor * node.hmax + hmax_add)
+        r = dmax(reach, hmax_factor * node.hmax + hmax_add)
         if box_distance2(t, lo, hi, node) >= r * r:
             continue
         if node.left >= 0:
@@ -486,7 +488,7 @@ def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] b
     Each marker i (a tree particle beginning a step now, given by its index, with its new bin in
     marker_bins) marks every tree particle j with r_ij < H_i and bins[j] > bin_i + max_delta with
     min(bin_i). A marker never marks itself (its own bin fails the test). Returns an int8 array
-    over the tree particles: the smallest marking bin, or 127 where unmarked. Only tree particles
+    over the tree particles: the smallest marking bin, or NO_BIN where unmarked. Only tree particles
     target_start..target_stop-1 (default: all) are marked, and the walks skip nodes outside them.
     The markers of one query group share one walk (the box of their positions, their largest H).
     The tree's boxes must be fitted to x (H_max is not used). Serial; its cost follows the number
@@ -496,7 +498,7 @@ def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] b
     cdef int n = t.n
     cdef int t0 = 0 if target_start is None else target_start
     cdef int t1 = n if target_stop is None else target_stop
-    marks_arr = np.full(n, 127, dtype=np.int8)
+    marks_arr = np.full(n, NO_BIN, dtype=np.int8)
     m_arr = np.asarray(markers, dtype=np.int64)
     if m_arr.size == 0 or n == 0:
         return marks_arr
@@ -512,23 +514,24 @@ def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] b
     cdef double dx, r2, Hg
     cdef double lo[3]
     cdef double hi[3]
+    cdef int no_bin = NO_BIN
     with nogil:
         while a < n_m:
             e = a + 1            # markers a..e-1 share a query group
             while e < n_m and t.group_of[mk[e]] == t.group_of[mk[a]]:
                 e += 1
             Hg = 0.0
-            b_min = 127
+            b_min = no_bin
             for k in range(3):
                 lo[k] = x[mk[a], k]
                 hi[k] = x[mk[a], k]
             for q in range(a, e):
                 i = mk[q]
-                Hg = fmax(Hg, H[i])
+                Hg = dmax(Hg, H[i])
                 b_min = min(b_min, <int> mb[q])
                 for k in range(3):
-                    lo[k] = fmin(lo[k], x[i, k])
-                    hi[k] = fmax(hi[k], x[i, k])
+                    lo[k] = dmin(lo[k], x[i, k])
+                    hi[k] = dmax(hi[k], x[i, k])
             n_near = leaves_near_box(t, lo, hi, Hg, 0.0, 0.0, t0, t1, &leaves[0])
             for li in range(n_near):     # the leaves within Hg of the group's markers
                 node = &t.nodes[leaves[li]]
@@ -558,10 +561,10 @@ cdef inline double _point_box_d2(const double* x, const double* lo, const double
     cdef double d2 = 0.0, g
     cdef int k
     for k in range(3):
-        g = fmax(lo[k] - x[k], x[k] - hi[k])
+        g = dmax(lo[k] - x[k], x[k] - hi[k])
         if g > 0.0:
             if periodic[k]:
-                g = fmin(g, fmin(lo[k] + box[k] - x[k], x[k] - hi[k] + box[k]))
+                g = dmin(g, dmin(lo[k] + box[k] - x[k], x[k] - hi[k] + box[k]))
             d2 += g * g
     return d2
 
@@ -593,7 +596,7 @@ def tree_points_near_boxes(Tree tree, double[:, ::1] x, double[::1] H, double ma
                 for j in range(node.start, node.start + node.count):
                     if mask[j]:
                         continue
-                    r = fmax(box_reach[b], margin * H[j] + allowance)
+                    r = dmax(box_reach[b], margin * H[j] + allowance)
                     if _point_box_d2(&x[j, 0], &lo[b, 0], &hi[b, 0], t.box, t.periodic) < r * r:
                         mask[j] = 1
     return mask_arr
@@ -692,7 +695,7 @@ cdef int group_candidates(const TreeData* t, const double* lo, const double* hi,
         top -= 1
         ni = stack[top]
         node = &t.nodes[ni]
-        r = fmax(reach, node.hmax) if symmetric else reach
+        r = dmax(reach, node.hmax) if symmetric else reach
         if box_distance2(t, lo, hi, node) >= r * r:
             continue
         if node.left >= 0:

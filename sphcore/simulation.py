@@ -31,7 +31,7 @@ from .run_errors import RunError
 from .run_files import StatisticsFile, TimestepsFile, compute_statistics, write_text_atomic
 from .scheme import get_scheme
 from .snapshot import snapshot_name, write_snapshot
-from .timeline import MAX_NR_TIMESTEPS, TimeLine, constrain_bins, dti_of_bin, max_active_bin
+from .timeline import MAX_NR_TIMESTEPS, NO_BIN, TimeLine, constrain_bins, dti_of_bin, max_active_bin
 from .units import UnitSystem, mean_molecular_weight
 
 #: The particles are re-sorted along the Morton curve (and the tree rebuilt) once the largest drift
@@ -360,7 +360,7 @@ class Simulation:
             raise RunError(f"time-step {dt[k].tolist()} of particles {p.ids[active][k].tolist()} is shorter "
                            f"than 4 ticks of the time-line")
         if self.global_timestep:
-            bins[:] = self.domain.min(int(bins.min()) if bins.size else 127)
+            bins[:] = self.domain.min(int(bins.min()) if bins.size else NO_BIN)
         cap = p.min_ngb_bin[active] if self.limiter else None
         return constrain_bins(bins, p.time_bin[active], self.ti_current, cap)
 
@@ -369,7 +369,7 @@ class Simulation:
         Returns the inactive particles whose new step starts now (they join kick1)."""
         p = self.particles
         marks = self.domain.limiter_marks(self, starting)
-        marked = np.flatnonzero(marks < 127).astype(np.int32)
+        marked = np.flatnonzero(marks < NO_BIN).astype(np.int32)
         if marked.size == 0:
             return marked
         target = marks[marked].astype(np.int64) + 2
@@ -678,7 +678,7 @@ class Simulation:
                 due = restarts and self.ti_current < MAX_NR_TIMESTEPS and self._checkpoint_due()
                 # every rank decides from the same summary: a signal arriving after it waits a step
                 bin_min, bin_max, n_upd, stop, due = domain.step_summary(
-                    int(bins.min()) if bins.size else 127, int(bins.max()) if bins.size else 0, n_upd, self._stop,
+                    int(bins.min()) if bins.size else NO_BIN, int(bins.max()) if bins.size else 0, n_upd, self._stop,
                     due)
                 domain.check_ids(self)
                 steps_file.write(self.step, t_now, dt, bin_min, bin_max, n_upd,

@@ -5,6 +5,9 @@ import numpy as np
 
 N_BINS = 56
 MAX_NR_TIMESTEPS = 1 << 57
+#: int8 bin above every real one: "unmarked" in the time-step limiter's marks, and the smallest
+#: bin of a set without particles
+NO_BIN = 127
 
 
 def dti_of_bin(b):

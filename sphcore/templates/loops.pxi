@@ -18,7 +18,7 @@ import numpy as np
 from sphcore.core_fields cimport CORE_ABI_VERSION, CoreFields, CoreParams, fill_core_fields
 from sphcore.core_fields import core_abi_version
 from sphcore.openmp import max_threads
-from sphcore.kernels cimport Kernel, KernelFunction, kernel_deval, pow_dim, dmax as fmax, dmin as fmin
+from sphcore.kernels cimport Kernel, KernelFunction, kernel_deval, pow_dim, dmax, dmin
 from sphcore.neighbours cimport (Candidates, Neighbours, Tree, TreeData, TreeNode, candidates_free,
                                  candidates_init, find_neighbours, group_candidates,
                                  neighbours_free, neighbours_init, neighbours_reserve)
@@ -213,7 +213,7 @@ cdef inline double flagged_reach(const Ctx* x, const TreeNode* node, const unsig
     cdef int i
     for i in range(node.start, node.start + node.count):
         if flags[i]:
-            reach = fmax(reach, support(x, i))
+            reach = dmax(reach, support(x, i))
     return reach
 
 
@@ -277,14 +277,14 @@ cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const 
         f = N - eta_d
         fp = (c.wcount_dh[i] * h_old + d * c.wcount[i]) * pow_dim(h_old, d) * hinv
         if N < eta_d:
-            left[i] = fmax(left[i], h_old)
+            left[i] = dmax(left[i], h_old)
         if N > eta_d:
-            right[i] = fmin(right[i], h_old)
+            right[i] = dmin(right[i], h_old)
         if (h_old >= x.cp.h_max and f < 0.0) or (h_old <= x.cp.h_min and f > 0.0):
             return 1
         h_new = h_old - f / (fp + FLT_MIN)
-        h_new = fmin(fmax(h_new, 0.5 * h_old), 2.0 * h_old)
-        h_new = fmin(fmax(h_new, left[i]), right[i])
+        h_new = dmin(dmax(h_new, 0.5 * h_old), 2.0 * h_old)
+        h_new = dmin(dmax(h_new, left[i]), right[i])
 
     if fabs(h_new - h_old) <= x.cp.h_tolerance * h_old:
         return 1
@@ -507,7 +507,7 @@ def run_timesteps(SchemeState state, cnp.ndarray[int, ndim=1] active):
             dt_h = INFINITY
             if c.dh_dt[i] != 0.0:
                 dt_h = fabs(x.cp.log_volume_change * c.h[i] / c.dh_dt[i])
-            dt[kk] = fmin(fmin(dt_cfl, dt_h), compute_timestep(x, i))
+            dt[kk] = dmin(dmin(dt_cfl, dt_h), compute_timestep(x, i))
     return out
 
 
