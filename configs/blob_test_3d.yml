@@ -1,4 +1,4 @@
-# 3D blob (cloud-crushing) test (spec/problems/blob_test.md; SWIFT's BlobTest_3D lattices): a cloud of
+# 3D blob (cloud-crushing) test (SWIFT's BlobTest_3D lattices): a cloud of
 # radius 0.1, 9.6 times denser than the wind, at rest in pressure equilibrium in a v_x = 1, Mach 2.7
 # wind; periodic 4 x 1 x 1 box. Smoke size by default (resolution 32: ~33k particles, only ~330 in
 # the cloud); resolution 64 (~264k) is the meaningful run, tens of minutes. Runs to 8 cloud-crushing

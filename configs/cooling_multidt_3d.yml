@@ -1,4 +1,4 @@
-# Cooling under multiple time-steps (spec/problems/cooling_multidt.md part 2, variant "single"): a
+# Cooling under multiple time-steps (variant "single"): a
 # periodic unit box at rest (BCC 2 x 16^3, rho 1, u 1) whose central particle starts at u = 100;
 # constant-rate cooling (Lambda_u = 9.9e4 above the floor u = 1) brings it back to the floor within
 # about one of its own steps (~1e-3) while its neighbours sit on ~10x longer steps. Density-based

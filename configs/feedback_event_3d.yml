@@ -1,4 +1,4 @@
-# 3D feedback event (spec/problems/feedback_event.md; SWIFT's examples/Cooling/FeedbackEvent_3D): a
+# 3D feedback event (SWIFT's examples/Cooling/FeedbackEvent_3D): a
 # uniform 0.1 m_H cm^-3 medium at 3187.5 K of 1e6 M_sun particles (BCC lattice, 2 x 16^3, box 14.9 kpc)
 # whose central particle (id 1) the Feedback section heats to 10^7.5 K at t = 0: 1.557e55 erg. Lambda
 # cooling (Lambda/n_H^2 = 1e-22 erg cm^3/s) above the 3187.5 K floor, as SWIFT's LambdaCooling run.

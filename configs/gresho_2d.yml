@@ -1,4 +1,4 @@
-# 2D Gresho-Chan vortex (spec/problems/gresho_chan.md): a steady, subsonic vortex (v_phi peak 1 at
+# 2D Gresho-Chan vortex: a steady, subsonic vortex (v_phi peak 1 at
 # r = 0.2, Mach 0.33) in a periodic unit box of rho = 1 gas, held by its pressure gradient. Nothing
 # should change; viscosity triggered by the shear decays the peak. Lattice ICs (SWIFT uses a glass).
 # Run: sph run configs/gresho_2d.yml   (sph plot on the last snapshot shows v_phi(r) over the exact one)

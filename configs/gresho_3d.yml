@@ -1,4 +1,4 @@
-# 3D Gresho-Chan vortex (spec/problems/gresho_chan.md; SWIFT's GreshoVortex_3D): the 2D vortex (v_phi
+# 3D Gresho-Chan vortex (SWIFT's GreshoVortex_3D): the 2D vortex (v_phi
 # peak 1 at r = 0.2, Mach 0.33, held by its pressure gradient), uniform along z, in a periodic unit
 # cube of rho = 1 gas, on a 32^3 glass (SWIFT: glassCube_64; relaxed by this code on first use and
 # cached, see sphcore/problems/glass.py). Nothing should change; sph plot shows v_phi(r) over the exact one.

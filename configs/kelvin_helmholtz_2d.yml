@@ -1,4 +1,4 @@
-# 2D Kelvin-Helmholtz growth-rate test (spec/problems/kelvin_helmholtz.md variant B; SWIFT's
+# 2D Kelvin-Helmholtz growth-rate test (SWIFT's
 # KelvinHelmholtzGrowthRate_2D on its regular 128^2 grid): uniform rho = 1, P = 2.5, two linear shear
 # ramps of half-width 0.0317 between v_x = -0.5 and +0.5, seed v_y = 5e-4 sin(4 pi x) near the layers.
 # Linear theory: E_y = sum m v_y^2/2 grows as exp(2 sigma t), sigma = 3.17. Snapshots every 0.04 as

@@ -1,4 +1,4 @@
-# 3D Kelvin-Helmholtz growth-rate test (spec/problems/kelvin_helmholtz.md variant B; SWIFT's
+# 3D Kelvin-Helmholtz growth-rate test (SWIFT's
 # KelvinHelmholtzGrowthRate_3D, which uses a 64^3 glass): the 2D shear ramps and v_y seed, uniform
 # along z, in a periodic unit cube; here a BCC lattice of 2 x 16^3 particles (resolution 32) so that
 # the run to t = 4 stays in minutes (--set InitialConditions:layout=glass --set

@@ -1,4 +1,4 @@
-# 1D Noh implosion (spec/problems/noh.md; SWIFT's Noh_1D): 1001 particles of cold gas (rho 1, P 1e-6)
+# 1D Noh implosion (SWIFT's Noh_1D): 1001 particles of cold gas (rho 1, P 1e-6)
 # on the cell centres of a periodic [0, 2] line, moving at v = +1 (x < 1) and -1 (x > 1); two shocks
 # move out from x = 1 at t/3 with rho = 4, P = 4/3 between them. Exact solution: sph plot SNAPSHOT
 Scheme:

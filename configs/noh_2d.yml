@@ -1,4 +1,4 @@
-# 2D Noh implosion (spec/problems/noh.md): cold gas (rho 1, P 1e-6) falling at |v| = 1 onto the
+# 2D Noh implosion: cold gas (rho 1, P 1e-6) falling at |v| = 1 onto the
 # centre of a periodic [0, 2]^2 box; an infinitely strong shock moves out at r_sh = t/3 with
 # rho = 16, P = 16/3 behind it. SWIFT's Noh_2D uses a 128^2 glass; here a 128^2 square lattice.
 # Run: sph run configs/noh_2d.yml --scheme sphenix; exact solution and metrics: sph plot SNAPSHOT

@@ -1,4 +1,4 @@
-# 3D Noh implosion (spec/problems/noh.md): cold gas (rho 1, P 1e-6) falling at |v| = 1 onto the
+# 3D Noh implosion: cold gas (rho 1, P 1e-6) falling at |v| = 1 onto the
 # centre of a periodic [0, 2]^3 box; an infinitely strong shock moves out at r_sh = t/3 with
 # rho = 64, P = 64/3 behind it. SWIFT's Noh_3D uses a 64^3 glass; here a BCC lattice of 2 x 32^3
 # (65536 particles; resolution 128 gives 2 x 64^3). Run: sph run configs/noh_3d.yml --scheme sphenix

@@ -1,4 +1,4 @@
-# 1D Sedov-Taylor blast wave (spec/problems/sedov_blast.md; SWIFT's SedovBlast_1D): E0 = 1 (per unit
+# 1D Sedov-Taylor blast wave (SWIFT's SedovBlast_1D): E0 = 1 (per unit
 # area, both sides) in the 3 particles nearest the centre of a periodic [0, 1] line of 1001 particles
 # of cold gas (rho 1, P 1e-6). Shock at r_s = 0.1607 by t = 0.05. Exact similarity solution: sph plot.
 Scheme:

@@ -1,4 +1,4 @@
-# 2D Sedov-Taylor blast wave (spec/problems/sedov_blast.md; SWIFT's SedovBlast_2D): E0 = 1 (per unit
+# 2D Sedov-Taylor blast wave (SWIFT's SedovBlast_2D): E0 = 1 (per unit
 # length) in the 21 particles nearest the centre of a periodic unit box of cold gas (rho 1, P 1e-6),
 # on a 128^2 glass as SWIFT's (relaxed by this code on first use and cached, see
 # sphcore/problems/glass.py; --set InitialConditions:layout=cubic for a square lattice). Shock at

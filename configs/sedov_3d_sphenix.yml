@@ -1,4 +1,4 @@
-# SPHENIX: 3D Sedov-Taylor blast wave (spec/problems/sedov_blast.md): E0 = 1 in the 15 particles nearest the
+# SPHENIX: 3D Sedov-Taylor blast wave: E0 = 1 in the 15 particles nearest the
 # centre of a periodic unit box of cold gas (rho 1, P 1e-6). Exact similarity solution: sph plot.
 Scheme:
   name: sphenix

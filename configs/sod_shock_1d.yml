@@ -1,4 +1,4 @@
-# 1D Sod shock tube (spec/problems/sod_shock.md): SWIFT's SodShock_1D set-up (800 + 100 particles).
+# 1D Sod shock tube: SWIFT's SodShock_1D set-up (800 + 100 particles).
 # Run: sph run configs/sod_shock_1d.yml
 Scheme:
   name: traditional

@@ -1,4 +1,4 @@
-# 2D Sod shock tube (spec/problems/sod_shock.md): SWIFT's 2 x 0.5 box, square lattices with rho_R = 9/64.
+# 2D Sod shock tube: SWIFT's 2 x 0.5 box, square lattices with rho_R = 9/64.
 # Run: sph run configs/sod_shock_2d.yml
 Scheme:
   name: traditional

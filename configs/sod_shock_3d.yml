@@ -1,4 +1,4 @@
-# 3D Sod shock tube (spec/problems/sod_shock.md): SWIFT's SodShock_3D set-up on BCC lattices.
+# 3D Sod shock tube: SWIFT's SodShock_3D set-up on BCC lattices.
 # Run: sph run configs/sod_shock_3d.yml   (--set InitialConditions:resolution=64 for ~1.5e5 particles)
 Scheme:
   name: traditional

@@ -1,4 +1,4 @@
-# ANARCHY-PE with the EAGLE-like preset of spec/schemes.md 3.5 (alpha_V,min 0.1, viscosity length 0.1, Wendland C2, 58 neighbours, mass-weighted count): 3D Sod shock tube (spec/problems/sod_shock.md): SWIFT's SodShock_3D set-up on BCC lattices.
+# ANARCHY-PE with the EAGLE-like preset (alpha_V,min 0.1, viscosity length 0.1, Wendland C2, 58 neighbours, mass-weighted count): 3D Sod shock tube: SWIFT's SodShock_3D set-up on BCC lattices.
 # Run: sph run configs/sod_shock_3d_anarchy_eagle.yml
 Scheme:
   name: anarchy-pe

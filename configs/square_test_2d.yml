@@ -1,4 +1,4 @@
-# 2D square test (spec/problems/square_test.md; Saitoh & Makino 2013, SWIFT SquareTest_2D): a dense
+# 2D square test (Saitoh & Makino 2013, SWIFT SquareTest_2D): a dense
 # square (rho 4) in pressure equilibrium (P 2.5) with its surroundings (rho 1), all at rest. Nothing
 # should happen; spurious surface tension rounds the corners. Compare: sph run configs/square_test_2d.yml
 # --scheme anarchy-pe (holds the corners) and --scheme traditional (rounds them).

@@ -435,7 +435,7 @@ SWIFT_UNSIMULATED_SECTIONS = frozenset({
 """SWIFT sections of modules this package does not simulate: accepted with a warning. (SWIFT reads
 only the sections of the modules it was built with and the flags it was given.)"""
 
-_TIMELINE_TICKS = 2 ** 57  # max_nr_timesteps (spec/time_integration.md section 1)
+_TIMELINE_TICKS = 2 ** 57  # max_nr_timesteps
 
 
 def _lookup_message(exc: KeyError, name: str, what: str) -> str:
@@ -713,7 +713,7 @@ def _initial_conditions_schema(raw: dict, problem_lookup: Callable[[str], Any],
 
 
 def _check_time_integration(v: dict) -> str | None:
-    """SWIFT's start-up checks of the time-line (spec/time_integration.md section 3)."""
+    """SWIFT's start-up checks of the time-line."""
     span = v["time_end"] - v["time_begin"]
     if span <= 0:
         return f"time_end = {v['time_end']:g} must be later than time_begin = {v['time_begin']:g}"
@@ -728,7 +728,7 @@ def _check_time_integration(v: dict) -> str | None:
 
 
 def _check_sph(v: dict) -> str | None:
-    """The initial temperature may not be below the floor (spec/time_integration.md section 6)."""
+    """The initial temperature may not be below the floor."""
     t_init, t_min = v["initial_temperature"], v["minimal_temperature"]
     if t_init != 0 and t_init < t_min:
         return f"initial_temperature = {t_init:g} is below minimal_temperature = {t_min:g}"

@@ -1,4 +1,4 @@
-# Kernel functions (spec/kernels.md) as a coefficient table evaluated inline in every pair loop.
+# Kernel functions as a coefficient table evaluated inline in every pair loop.
 # Wt(u) and Wt'(u) are the dimensionless kernel and its derivative in u = r/h:
 #   W(r,h) = h^-d Wt(r/h),  dW/dr = h^-(d+1) Wt'(r/h).
 

@@ -1,4 +1,4 @@
-"""Kernel functions of spec/kernels.md: coefficient tables, normalisations and Python evaluators."""
+"""Kernel functions: coefficient tables, normalisations and Python evaluators."""
 from fractions import Fraction as Fr
 from math import comb, pi
 

@@ -483,7 +483,7 @@ cdef int leaves_near_box(const TreeData* t, const double* lo, const double* hi, 
 
 def limiter_marks(Tree tree, double[:, ::1] x, double[::1] H, signed char[::1] bins, markers,
                   marker_bins, int max_delta=2, target_start=None, target_stop=None):
-    """Time-step limiter wake-up marks (time_integration.md section 4.1).
+    """Time-step limiter wake-up marks.
 
     Each marker i (a tree particle beginning a step now, given by its index, with its new bin in
     marker_bins) marks every tree particle j with r_ij < H_i and bins[j] > bin_i + max_delta with

@@ -1,6 +1,6 @@
 """One run of a scene: set-up from the validated configuration, the KDK loop, outputs.
 
-Time integration follows spec/time_integration.md: KDK leapfrog with individual time-steps on
+Time integration: KDK leapfrog with individual time-steps on
 power-of-two bins of the integer time-line; only particles whose step ends now run the loops, the
 others are drifted. The time-step limiter keeps neighbours within two bins and wakes up inactive
 particles (section 4). `TimeIntegration:global_timestep` puts every particle on the smallest bin.
@@ -351,7 +351,7 @@ class Simulation:
         self.ledger.record_rates(self, active)
 
     def _new_bins(self, active) -> np.ndarray:
-        """Bins of the active particles' next steps (time_integration.md section 3)."""
+        """Bins of the active particles' next steps."""
         p = self.particles
         dt = self._timesteps(active)
         bins = self.timeline.bins_from_dt(dt, p.ids[active])

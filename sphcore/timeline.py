@@ -1,4 +1,4 @@
-"""The integer time-line of spec/time_integration.md section 1: power-of-two time-step bins."""
+"""The integer time-line: power-of-two time-step bins."""
 from __future__ import annotations
 
 import numpy as np
@@ -65,7 +65,7 @@ class TimeLine:
 
 
 def constrain_bins(requested, old, ti_end_old: int, ngb_cap=None):
-    """Steps 2-5 of time_integration.md section 3 on arrays of bins.
+    """SWIFT's constraints on the new bins (steps 2-5 of its time-step choice), on arrays of bins.
 
     requested   bins from the time-step criteria
     old         bins of the steps that just ended (0: no previous step, as at start-up)

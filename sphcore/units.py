@@ -145,5 +145,5 @@ class UnitSystem:
 
 def mean_molecular_weight(T, X: float, T_ion: float):
     """Mean molecular weight of primordial gas with hydrogen mass fraction X: neutral for
-    T <= T_ion, fully ionised above (spec/time_integration.md section 6)."""
+    T <= T_ion, fully ionised above."""
     return np.where(np.asarray(T) <= T_ion, 4.0 / (1.0 + 3.0 * X), 4.0 / (8.0 - 5.0 * (1.0 - X)))

@@ -1,4 +1,4 @@
-"""Blob (cloud-crushing) test, Agertz et al. 2007 (spec/problems/blob_test.md): generator,
+"""Blob (cloud-crushing) test, Agertz et al. 2007: generator,
 surviving-cloud diagnostics, plot. SWIFT's BlobTest_3D lattices and masses.
 
 Dimensionless (cgs) units. Periodic box 4 x 1 x 1: a wind with v_x = 1 fills it except a sphere of

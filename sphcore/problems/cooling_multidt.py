@@ -1,4 +1,4 @@
-"""Cooling under multiple time-steps (spec/problems/cooling_multidt.md): generator, the static
+"""Cooling under multiple time-steps: generator, the static
 kernel reference of part 1, energy-budget diagnostics of part 2, plot.
 
 Dimensionless units. Periodic unit box, BCC lattice (default 2 x 16^3 = 8192 particles), equal
@@ -119,7 +119,7 @@ def generate(dim: int = 3, gamma: float = 5.0 / 3.0, eta: float = 1.2348, **para
 
 
 def smoothing_length(x: np.ndarray, i: int, kernel, eta: float) -> float:
-    """h_i solving sum_j Wt(r_ij/h) = eta^3 (spec/kernels.md section 5, self term included) by
+    """h_i solving sum_j Wt(r_ij/h) = eta^3 (self term included) by
     bisection to round-off; ``kernel`` a sphcore.kernels.KernelFunction in 3D."""
     d = _min_image(x - x[i])
     r = np.sqrt(np.einsum("ij,ij->i", d, d))

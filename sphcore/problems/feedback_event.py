@@ -1,4 +1,4 @@
-"""Feedback event (spec/problems/feedback_event.md; SWIFT's examples/Cooling/FeedbackEvent_3D): one
+"""Feedback event (SWIFT's examples/Cooling/FeedbackEvent_3D): one
 particle heated to 10^7.5 K in a uniform medium of 0.1 m_H cm^-3 at 3187.5 K. Generator, energy
 bookkeeping and leakage diagnostics, plot.
 

@@ -1,7 +1,7 @@
 """Glasses: equal-mass particles relaxed to uniform density without a lattice's order, cached on disk.
 
 SWIFT's test problems start from glass files that this package cannot download, so it relaxes its
-own (spec/problems/README.md, layout conventions): ``n^dim`` particles at random positions in the
+own (layout conventions): ``n^dim`` particles at random positions in the
 periodic unit box [0, 1)^dim (in 1D: one at a random place in each of n equal cells) are evolved
 with this code's own SPH (the traditional scheme, global time-steps) at uniform internal energy,
 with strong velocity damping after every step, until the density noise std(rho)/mean(rho) of the
@@ -27,7 +27,7 @@ that cannot be read, fails its checksum, or whose contents do not match its name
 :class:`GlassCacheWarning` and replaced by a fresh relaxation.
 
 :func:`tiled` places copies of a glass, scaled to a cubic tile, over a region, as SWIFT's makeIC
-scripts do for the two densities of the Sod tube (spec/problems/sod_shock.md).
+scripts do for the two densities of the Sod tube.
 """
 from __future__ import annotations
 

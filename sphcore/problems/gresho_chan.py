@@ -1,4 +1,4 @@
-"""Gresho-Chan vortex (spec/problems/gresho_chan.md): generator, the steady exact solution, error
+"""Gresho-Chan vortex: generator, the steady exact solution, error
 metrics, radial profiles (for overlays in `sph compare`), plot.
 
 Dimensionless units. Periodic unit box (unit cube in 3D, the flow uniform along z) of gas with

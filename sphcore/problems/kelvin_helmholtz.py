@@ -1,4 +1,4 @@
-"""Kelvin-Helmholtz growth-rate test (spec/problems/kelvin_helmholtz.md variant B, SWIFT's
+"""Kelvin-Helmholtz growth-rate test (SWIFT's
 KelvinHelmholtzGrowthRate_2D/3D): generator, linear theory, mode-amplitude diagnostics, plot.
 
 Dimensionless units. Periodic unit box (unit cube in 3D, the flow uniform along z) of uniform gas,

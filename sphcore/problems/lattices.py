@@ -2,7 +2,7 @@
 
 A region is ``[lo[k], hi[k])`` along each used axis k (its length gives the dimension); positions are
 returned as float64 arrays of shape (N, 3) with zeros along unused axes, the convention of
-:class:`sphcore.initial_conditions.InitialConditions`. Conventions (spec/problems/README.md):
+:class:`sphcore.initial_conditions.InitialConditions`. Conventions:
 
 * cubic lattice of ``n[k]`` cells along axis k: one point per cell centre,
   ``x_i = lo + (i + 1/2) (hi - lo)/n``, i = 0..n-1;

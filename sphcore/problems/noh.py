@@ -1,4 +1,4 @@
-"""Noh implosion (spec/problems/noh.md): generator, exact solution (Noh 1987), error metrics, plot.
+"""Noh implosion: generator, exact solution (Noh 1987), error metrics, plot.
 
 Dimensionless units. Periodic box [0, 2]^dim of cold gas (rho0 = 1, P0 = 1e-6) moving at v0 = 1
 towards the centre c = (1, 1, 1) (first ``dim`` components): v = -v0 (x - c)/|x - c|, v = 0 for a

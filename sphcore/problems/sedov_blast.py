@@ -1,4 +1,4 @@
-"""Sedov-Taylor blast wave (spec/problems/sedov_blast.md): generator, similarity solution, metrics, plot.
+"""Sedov-Taylor blast wave: generator, similarity solution, metrics, plot.
 
 Dimensionless units. Periodic unit box [0, 1]^dim of gas with rho0 = 1, P0 = 1e-6 at rest; the energy
 E0 = 1 is given as internal energy, in equal shares, to the ``n_inject`` particles closest to the

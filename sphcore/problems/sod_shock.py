@@ -1,4 +1,4 @@
-"""Sod shock tube (spec/problems/sod_shock.md): generator, exact Riemann solution, error metrics, plot.
+"""Sod shock tube: generator, exact Riemann solution, error metrics, plot.
 
 Dimensionless units. Box [0, 2] along x (2 x 0.5 in 2D, 2 x 0.5 x 0.5 in 3D), periodic on every used
 axis. Left state (x < 1) rho = 1, P = 1; right state rho = 1/8 (9/64 in 2D, as SWIFT), P = 0.1; gas at

@@ -1,4 +1,4 @@
-"""Square test (Saitoh & Makino 2013; Hopkins 2013; spec/problems/square_test.md): generator, the
+"""Square test (Saitoh & Makino 2013; Hopkins 2013): generator, the
 static reference solution, error metrics and a plot.
 
 Dimensionless units. 2D periodic unit box, gamma = 5/3 by default, gas at rest; a central square

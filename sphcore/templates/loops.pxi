@@ -226,7 +226,7 @@ cdef inline int start_group(const Ctx* x, const TreeData* t, const TreeNode* gro
 
 
 # ------------------------------------------------------------------------------------------------
-# Density loop and smoothing-length iteration (kernels.md section 5)
+# Density loop and smoothing-length iteration
 
 cdef inline int density_update_particle(Ctx* x, const TreeData* t, int i, const Candidates* cand,
                                         Neighbours* nb, DensityLists* lists, int tid, double* left,

@@ -1,4 +1,4 @@
-"""ANARCHY-PE scheme plugin (spec/schemes.md section 3): pressure-entropy core, ANARCHY-PU switches
+"""ANARCHY-PE scheme plugin: pressure-entropy core, ANARCHY-PU switches
 and dissipation, start-up, feedback, Sod and square tests, the weighted-pressure drift weakness.
 
 Small particle sets are driven through the bound scheme methods (density / gradient / force) of a
@@ -575,10 +575,10 @@ def test_results_do_not_depend_on_thread_count(tmp_path):
 
 
 # ------------------------------------------------------------------------------------------------
-# The weighted-pressure drift weakness (time_integration.md sections 5 and 7)
+# The weighted-pressure drift weakness
 
 def test_weighted_pressure_drift_weakness(tmp_path):
-    """time_integration.md section 7: inject 100x u into one particle i of a uniform 2D lattice at
+    """Inject 100x u into one particle i of a uniform 2D lattice at
     rest (feedback_reset), drift without re-running the density loop, then re-sum.
     * Drift: rhobar_i is kept, so the drifted Pbar_i = A_new rhobar_i^gamma is exactly 100 Pbar_old;
       every neighbour keeps its old Pbar (1e-12).
@@ -703,7 +703,7 @@ def test_sod_energy_and_snapshot(sod):
 
 
 # ------------------------------------------------------------------------------------------------
-# Square test (spec/problems/square_test.md), L = 32, t = 0.5
+# Square test, L = 32, t = 0.5
 
 def run_square(tmp_path, scheme, t_end=0.5, L=32):
     scene = scene_for([f"InitialConditions:resolution={L}", f"TimeIntegration:time_end={t_end}",

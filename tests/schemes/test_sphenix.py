@@ -1,4 +1,4 @@
-"""SPHENIX scheme plugin (spec/schemes.md section 2): pair conservation, switches, conduction, Sod.
+"""SPHENIX scheme plugin: pair conservation, switches, conduction, Sod.
 
 Small particle sets are driven through the bound scheme methods (density / gradient / force) of a
 Simulation built from generated initial conditions; the Sod tests run the full integrator.

@@ -1,9 +1,9 @@
-"""Traditional SPH (SWIFT Minimal, spec/schemes.md section 1): conservation, symmetry and Sod accuracy.
+"""Traditional SPH (SWIFT Minimal): conservation, symmetry and Sod accuracy.
 
 Instantaneous checks call the compiled loops on particle sets built here (``sim.initialise()`` runs
 density, force and the first half kick; the kick changes only v_full and u_full, so ``a_hydro`` and
 ``du_dt`` are the force loop's output for the initial predicted v and u). Runs use the Sod scenes of
-``configs/`` (spec/problems/sod_shock.md).
+``configs/``.
 """
 import warnings
 from pathlib import Path
@@ -88,7 +88,7 @@ def test_momentum_and_energy_conserved_by_the_pair_force(tmp_path, dim, masses):
     (Mach ~ 1, so the viscosity and the Balsara switch act) and random u; optionally random masses
     (factor 4 spread, so f_ij = 1 - F_i/m_j differs from f_ji).
 
-    The force of spec/schemes.md section 1 is pairwise antisymmetric (r_ij = -r_ji from the minimum
+    The force of traditional SPH is pairwise antisymmetric (r_ij = -r_ji from the minimum
     image, the pair set r < max(H_i, H_j) symmetric), so sum m a = 0, and its du/dt is built so that
     sum m (v.a + du/dt) = 0 exactly (pressure and viscous parts cancel pair by pair). What remains is
     float64 summation round-off, ~1e-16 times sqrt(terms): both residuals must be < 1e-12.
@@ -309,7 +309,7 @@ def sod_3d(request, tmp_path_factory):
 def test_sod_3d_total_energy_drift(sod_3d):
     """Total energy E_kin + E_int over the whole run (every statistics.txt line, every 0.01) and at the
     end (compute_statistics on the final particles) stays within ENERGY_DRIFT_MAX of E(0) relative
-    (spec/schemes.md section 1 check, global steps: < 1e-3). The first line must be E(0) itself
+    (global steps: < 1e-3). The first line must be E(0) itself
     (written before any step), to the file's 7 digits."""
     kernel, mode, sim, summary, E0, out = sod_3d
     cols = [key for key, *_ in STATISTICS_COLUMNS]

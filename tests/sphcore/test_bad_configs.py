@@ -157,7 +157,7 @@ def test_good_ic_file_starts(tmp_path):
 def test_h_iteration_failure_is_a_clear_error(tmp_path):
     """A particle whose smoothing length cannot converge (isolated in an open box, so h_max = FLT_MAX
     and 30 doublings do not get there) stops the run with a RuntimeError naming the iteration limit
-    and the particle, as SWIFT does (kernels.md section 5), not with an unrelated exception."""
+    and the particle, as SWIFT does, not with an unrelated exception."""
     ics = good_ics(n=1, L=10.0)
     ics.x[0, 0] = 3.0
     path = tmp_path / "iso.hdf5"

@@ -158,8 +158,8 @@ def write(tmp_path):
 # good scenes
 
 def test_good_scene_resolves_with_defaults(write):
-    """A minimal scene gets every documented default (spec/kernels.md section 5, time_integration.md
-    sections 3 and 6), the default scheme with its parameters, and the generator's defaults."""
+    """A minimal scene gets every documented default (time-line and
+    temperature floor), the default scheme with its parameters, and the generator's defaults."""
     scene = load(write(scene_text()))
     assert isinstance(scene, Scene)
     assert scene.scheme_name == "traditional"

@@ -1,4 +1,4 @@
-"""Density loop and smoothing-length iteration of the core (spec/kernels.md sections 3-5, checks of section 7).
+"""Density loop and smoothing-length iteration of the core.
 
 Every test runs the compiled density loop of the traditional scheme (the density sums and the h
 iteration are the core's template, shared by all schemes) on particle sets built here, through the
@@ -22,7 +22,7 @@ SCENE = Path(__file__).resolve().parents[2] / "configs" / "sod_shock_1d.yml"
 ETA = 1.2348
 H_TOL = 1e-4                          # SPH:h_tolerance default
 
-# spec/kernels.md section 7: relative density error of the unit lattice (spacing 1, m = 1) at the
+# Relative density error of the unit lattice (spacing 1, m = 1) at the
 # converged h, per dimension, and the converged h/eta in 3D.
 TABLE = {
     "cubic_spline": ({1: 1.5e-4, 2: 1.9e-3, 3: 4.0e-3}, 0.99866),
@@ -92,7 +92,7 @@ def converged(tmp_path_factory):
 
 @pytest.mark.parametrize("kernel,dim", CASES)
 def test_lattice_density_matches_spec_table(converged, kernel, dim):
-    """rho of a uniform unit lattice (rho_true = 1) at the converged h reproduces kernels.md section 7.
+    """rho of a uniform unit lattice (rho_true = 1) at the converged h reproduces the reference table of lattice density errors.
 
     The residual rho - 1 is the kernel's discretisation (self-contribution) bias on a lattice; it is
     nearly independent of where inside the h tolerance the iteration stops (rho and N move together,
@@ -176,10 +176,10 @@ def test_unequal_masses_keep_number_density_target(converged, tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
-# no neighbours, h_max (kernels.md section 5 steps 1 and 6, and the "no neighbours" fallback)
+# no neighbours, h_max (the iteration's bounds, and the "no neighbours" fallback)
 
 def assert_no_neighbour_fallback(sim, i):
-    """kernels.md section 5: at h_max with the no-neighbour flag, rho = m W(0,h), n = W(0,h),
+    """At h_max with the no-neighbour flag, rho = m W(0,h), n = W(0,h),
     drho/dh = dn/dh = 0 (zero, not the self-only value), div v = curl v = 0, and F = 0 (h >= 0.9999 h_max)."""
     p, k = sim.particles, sim.kernel
     h_max = sim.core_params["h_max"]
@@ -287,7 +287,7 @@ def test_isolated_particle_in_open_box_with_h_max(tmp_path):
 def test_isolated_particle_in_open_box_without_h_max_is_a_clear_error(tmp_path):
     """With the default h_max (FLT_MAX) and no periodic clamp an isolated particle would need ~130
     doublings: after max_ghost_iterations (30) the core must stop with SWIFT's error, a RuntimeError
-    naming the iteration limit and the particle id (kernels.md section 5), not crash otherwise."""
+    naming the iteration limit and the particle id, not crash otherwise."""
     x = np.array([[3.0, 3.0, 3.0]])
     sim = make_sim(tmp_path, points_ics(x, [10, 10, 10], [0, 0, 0], 3, h0=1.0))
     assert sim.core_params["h_max"] == pytest.approx(3.4028235e38)

@@ -1,4 +1,4 @@
-"""Individual time-steps (spec/time_integration.md): saving against global steps on the Sedov
+"""Individual time-steps: saving against global steps on the Sedov
 blast, energy conservation with and without the time-step limiter, the limiter's neighbour
 condition, and the wake-up / synchronisation of particles hit by a feedback event."""
 import numpy as np

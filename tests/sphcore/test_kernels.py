@@ -1,4 +1,4 @@
-"""Kernels of spec/kernels.md: normalisation, gamma_K, continuity, derivatives, dW/dh."""
+"""Kernels: normalisation, gamma_K, continuity, derivatives, dW/dh."""
 import numpy as np
 import pytest
 from scipy.integrate import quad
@@ -54,7 +54,7 @@ def test_dW_dh_by_finite_differences(name, dim):
 
 
 def test_neighbour_numbers_at_swift_eta():
-    """Reported N_ngb = V_d (gamma eta)^d: 48.00 for the 3D cubic spline at eta 1.2348 (kernels.md)."""
+    """Reported N_ngb = V_d (gamma eta)^d: 48.00 for the 3D cubic spline at eta 1.2348."""
     assert KernelFunction("cubic_spline", 3).neighbour_number(1.2348) == pytest.approx(48.00, abs=0.01)
     assert KernelFunction("quartic_spline", 3).neighbour_number(1.2348) == pytest.approx(64.90, abs=0.01)
     assert KernelFunction("wendland_c6", 2).neighbour_number(1.2348) == pytest.approx(27.94, abs=0.01)

@@ -1,4 +1,4 @@
-"""Integer time-line arithmetic and the bin constraints of spec/time_integration.md sections 1 and 3."""
+"""Integer time-line arithmetic and the constraints on the time-step bins."""
 import numpy as np
 
 from sphcore.timeline import MAX_NR_TIMESTEPS, TimeLine, bin_of_dti, constrain_bins, dti_of_bin, max_active_bin

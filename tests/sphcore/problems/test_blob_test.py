@@ -19,7 +19,7 @@ def _in_repo(monkeypatch, request):
 
 @pytest.mark.parametrize("n,rho_w", [(32, 256.0), (64, 1024.0)])
 def test_state_matches_the_spec(n, rho_w):
-    """spec/problems/blob_test.md [C]: m = 1/num_on_side, rho_wind = 2 k^3 m (256, 1024), cloud
+    """Reference values [C]: m = 1/num_on_side, rho_wind = 2 k^3 m (256, 1024), cloud
     lattice int(n 10^(1/3)) = 68, 137 points per unit length, actual contrast (k_c/k)^3 = 9.60
     (not 10), t_cc = sqrt(chi) R / v = 0.31. Canonical energies: exact pressure balance and an
     adiabatic Mach number of 2.7; SWIFT's variants give P_cloud/P_wind = 0.96 and an adiabatic

@@ -30,7 +30,7 @@ def make_sim(tmp_path, *overrides, scheme="sphenix", resolution=16):
 
 
 def test_constants_match_the_spec():
-    """spec/problems/feedback_event.md [C], to the spec's 4 figures: rho = 0.1 m_p cm^-3 =
+    """Reference values [C], to 4 figures: rho = 0.1 m_p cm^-3 =
     1.6726e-25 g cm^-3, u_bg = 7.893e11 erg/g (3187.5 K, mu 0.5), u(10^7.5 K) = 7.831e15 erg/g,
     E_inj = 1.557e55 erg; SWIFT's 32^3 glass of 1e6 M_sun particles fills L = 23.67 kpc with mean
     spacing 0.74 kpc (here the BCC default, 2 x 16^3, fills 14.91 kpc with the same spacing);
@@ -138,7 +138,7 @@ def test_injection_through_the_feedback_effect(tmp_path, scheme):
     """Density-energy schemes change one u: the energy added at t = 0 by the scene's Feedback
     section equals the request (u(10^7.5 K) - u_bg) m to 1e-6 (measured 5e-11, the 9-figure
     delta_T). The synchronisation and limiter put the heated particle on a short step with every
-    neighbour (r < 2 h) at most 2 bins above it (time_integration.md: measured hot bin 47,
+    neighbour (r < 2 h) at most 2 bins above it (measured hot bin 47,
     neighbours 49, background 52), i.e. the ~100x shorter step of the 10^4x hotter particle."""
     sim = make_sim(tmp_path, scheme=scheme)
     p = sim.particles

@@ -59,7 +59,7 @@ def test_lattices_tile_periodically():
 
 
 def test_points_per_side_convention():
-    """'n points per side': n^d cubic points, 2 (n/2)^d BCC points (spec/problems/README.md)."""
+    """'n points per side': n^d cubic points, 2 (n/2)^d BCC points."""
     assert len(lattices.lattice("cubic", (6, 6, 6), [0] * 3, [1] * 3)) == 216
     assert len(lattices.lattice("bcc", (32, 32, 32), [0] * 3, [1] * 3)) == 2 * 16 ** 3
     assert len(lattices.lattice("bcc", (64, 32, 32), [0] * 3, [1, .5, .5])) == 2 * 32 * 16 * 16

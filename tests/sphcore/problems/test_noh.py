@@ -20,7 +20,7 @@ def _in_repo(monkeypatch, request):
 @pytest.mark.parametrize("dim,rho,P,rho_pre", [(1, 4.0, 4 / 3, 1.0), (2, 16.0, 16 / 3, 3.0),
                                                (3, 64.0, 64 / 3, 9.0)])
 def test_exact_values_from_the_spec(dim, rho, P, rho_pre):
-    """spec/problems/noh.md [C]: r_sh = t/3 = 0.2 at t = 0.6; behind it rho = 4^d, P = 4^d/3,
+    """Reference values [C]: r_sh = t/3 = 0.2 at t = 0.6; behind it rho = 4^d, P = 4^d/3,
     u = 1/2, v = 0; at r = 0.3 the cold inflow has rho = (1 + t/r)^(d-1) = 1, 3, 9, v = -1.
     Closed-form values: round-off tolerance."""
     assert noh.shock_radius(0.6) == pytest.approx(0.2, rel=1e-14)

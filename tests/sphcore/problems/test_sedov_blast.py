@@ -6,7 +6,7 @@ from sphcore.problems import ProblemParameterError, sedov_blast
 
 GAMMA = 5.0 / 3.0
 
-# spec/problems/sedov_blast.md constants [C]: (dim, gamma) -> xi0, r_s, v_s, P_s at t = 0.05, P_c/P_s
+# reference constants [C]: (dim, gamma) -> xi0, r_s, v_s, P_s at t = 0.05, P_c/P_s
 TABLE = {
     (3, 5 / 3): (1.15167, 0.34747, 2.7797, 5.7952, 0.306),
     (3, 1.4): (1.03278, 0.31160, 2.4928, 5.1783, 0.366),

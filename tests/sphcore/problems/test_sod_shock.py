@@ -7,7 +7,7 @@ from sphcore.problems import (PROBLEMS, ProblemParameter, ProblemParameterError,
 
 GAMMA = 5.0 / 3.0
 
-# spec/problems/sod_shock.md, reference values [C]: (gamma, rho_R) -> star state and t = 0.2 positions
+# reference values [C]: (gamma, rho_R) -> star state and t = 0.2 positions
 TABLE = {
     (5 / 3, 1 / 8): ((0.29395, 0.84119, 0.47969, 0.22981, 1.84447), (0.7418, 0.9661, 1.1682, 1.3689)),
     (5 / 3, 9 / 64): ((0.30387, 0.82099, 0.48934, 0.26282, 1.76583), (0.7418, 0.9607, 1.1642, 1.3532)),

@@ -1,4 +1,4 @@
-"""Square test problem (spec/problems/square_test.md): generator, static solution, metrics, plot,
+"""Square test problem: generator, static solution, metrics, plot,
 registry and scene file."""
 import warnings
 
