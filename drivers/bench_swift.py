@@ -88,8 +88,15 @@ def paired_runs(ours: list, swift: list, ours_dir: Path, swift_dir: Path, thread
             "ratio": statistics.median(s / o for s, o in zip(walls["swift"], walls["ours"]))}
 
 
-def swift_bench_command(args, scheme: str, threads: list) -> int:
-    """The table of paired runs for `scheme` against the SWIFT binary args.swift."""
+def swift_bench_command(args) -> int:
+    """The table of paired runs of the one scheme of --schemes against the SWIFT binary args.swift."""
+    schemes = [s for s in (args.schemes or "").split(",") if s]
+    if len(schemes) != 1:
+        print("sph: error: --swift compares one scheme with the SWIFT binary: name it with --schemes "
+              "(the scheme the binary was built with, e.g. --schemes sphenix)", file=sys.stderr)
+        return 2
+    scheme = schemes[0]
+    threads = [int(t) for t in args.threads.split(",") if t]
     swift = Path(args.swift).resolve()
     if not swift.is_file() or not os.access(swift, os.X_OK):
         print(f"sph: error: --swift {args.swift}: not an executable file", file=sys.stderr)

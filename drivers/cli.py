@@ -257,12 +257,7 @@ def _command(args) -> int:
         return mpi_bench_command(args)
     if args.swift:
         from drivers.bench_swift import swift_bench_command
-        schemes = [s for s in (args.schemes or "").split(",") if s]
-        if len(schemes) != 1:
-            print("sph: error: --swift compares one scheme with the SWIFT binary: name it with --schemes "
-                  "(the scheme the binary was built with, e.g. --schemes sphenix)", file=sys.stderr)
-            return 2
-        return swift_bench_command(args, schemes[0], [int(t) for t in args.threads.split(",") if t])
+        return swift_bench_command(args)
     from drivers.bench import bench_command
     return bench_command(args)
 
